@@ -1,0 +1,271 @@
+//! A scripted pick-and-place driver that acts only through Bridge 7-D delta actions.
+//!
+//! It is what `sinkbench sim-demo` and the physics tests use to prove that grasps hold by
+//! contact and friction: it reads the true object pose once per control step, like a privileged
+//! policy, and commands end-effector deltas clipped to the bridge_orig q01..q99 box, exactly the
+//! range a learned Bridge policy acts in. The object is never moved by anything but the fingers.
+//! (The full scripted expert with reasoning belongs to the policies crate.)
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use crate::action::{Action, BRIDGE_Q01, BRIDGE_Q99};
+use crate::assets::{Grasp, SimAssets};
+use crate::error::{Result, SimError};
+use crate::math::{euler_to_rotation, rotation_to_euler};
+use crate::world::World;
+
+/// Height of the fingertips below `ee_gripper_link` plus a clearance over the support (m):
+/// the fingertip is 15.6 mm beyond the end-effector point, and stops 3.4 mm above the surface.
+const MIN_EE_HEIGHT_OVER_SUPPORT: f64 = 0.019;
+/// Height above the grasp at which the gripper approaches and retreats (m).
+const APPROACH_HEIGHT: f64 = 0.08;
+/// Position tolerance for reaching a waypoint (m).
+const REACH_TOLERANCE: f64 = 0.003;
+/// Orientation tolerance for reaching a waypoint (rad).
+const REACH_ANGLE: f64 = 0.03;
+/// Control steps given to closing or opening the gripper (0.8 s at 5 Hz).
+const GRIPPER_STEPS: usize = 4;
+/// Control steps allowed per waypoint before the plan gives up on it.
+const WAYPOINT_BUDGET: usize = 40;
+
+/// The stages of a pick and place, in order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Stage {
+    /// Move above the grasp point, gripper open, top-down.
+    Approach,
+    /// Descend to the grasp height.
+    Descend,
+    /// Close the gripper.
+    Close,
+    /// Lift by the lift height.
+    Lift,
+    /// Hold still for the hold time (only when asked for).
+    Hold,
+    /// Carry above the place point.
+    Carry,
+    /// Lower to the release height.
+    Lower,
+    /// Open the gripper.
+    Release,
+    /// Move back up.
+    Retreat,
+    /// Finished.
+    Done,
+}
+
+/// Where to put the object and how.
+#[derive(Clone, Debug)]
+pub struct PickPlaceGoal {
+    /// Instance name of the object to pick.
+    pub object: String,
+    /// World position over which to release: x, y, and the height of the surface it goes on.
+    pub place: [f64; 3],
+    /// How high to lift above the grasp (m).
+    pub lift: f64,
+    /// How long to hold after lifting (s).
+    pub hold: f64,
+}
+
+/// The driver's state.
+#[derive(Clone, Debug)]
+pub struct PickPlace {
+    goal: PickPlaceGoal,
+    grasp: Grasp,
+    stage: Stage,
+    steps_in_stage: usize,
+    /// Base-frame gripper yaw chosen for the grasp.
+    yaw: f64,
+    /// Base-frame end-effector target of the current waypoint.
+    target: Option<Isometry3<f64>>,
+    /// Grasp height (world z of the end-effector at the grasp).
+    grasp_z: f64,
+    /// Height of the end-effector above the object's bottom at the grasp.
+    ee_over_bottom: f64,
+    hold_steps: usize,
+}
+
+impl PickPlace {
+    /// Plans a pick and place of `goal.object` in `world`.
+    pub fn new(world: &World, assets: &SimAssets, goal: PickPlaceGoal) -> Result<Self> {
+        let inst = world
+            .objects()
+            .iter()
+            .find(|o| o.name == goal.object)
+            .ok_or_else(|| SimError::UnknownObject {
+                id: goal.object.clone(),
+                hint: String::new(),
+            })?;
+        let model = assets.object(&inst.id)?;
+        let grasp = model.grasp().ok_or_else(|| {
+            SimError::Scene(format!("object `{}` has no grasp hint: it does not fit the gripper", inst.id))
+        })?;
+        let hold_steps = (goal.hold * world.settings().control_hz).round() as usize;
+        Ok(Self {
+            goal,
+            grasp,
+            stage: Stage::Approach,
+            steps_in_stage: 0,
+            yaw: 0.0,
+            target: None,
+            grasp_z: 0.0,
+            ee_over_bottom: 0.0,
+            hold_steps,
+        })
+    }
+
+    /// The current stage.
+    pub fn stage(&self) -> Stage {
+        self.stage
+    }
+
+    /// The next action, or None when done.
+    pub fn act(&mut self, world: &World) -> Result<Option<Action>> {
+        loop {
+            let before = self.stage;
+            let action = self.act_in_stage(world)?;
+            if self.stage == before || action.is_some() {
+                return Ok(action);
+            }
+        }
+    }
+
+    fn advance(&mut self) {
+        self.stage = match self.stage {
+            Stage::Approach => Stage::Descend,
+            Stage::Descend => Stage::Close,
+            Stage::Close => Stage::Lift,
+            Stage::Lift if self.hold_steps > 0 => Stage::Hold,
+            Stage::Lift | Stage::Hold => Stage::Carry,
+            Stage::Carry => Stage::Lower,
+            Stage::Lower => Stage::Release,
+            Stage::Release => Stage::Retreat,
+            Stage::Retreat | Stage::Done => Stage::Done,
+        };
+        self.steps_in_stage = 0;
+        self.target = None;
+    }
+
+    fn act_in_stage(&mut self, world: &World) -> Result<Option<Action>> {
+        let base = *world.base_pose();
+        let to_base = |p: Vector3<f64>| base.inverse_transform_point(&p.into()).coords;
+        let open = !matches!(self.stage, Stage::Lift | Stage::Hold | Stage::Carry | Stage::Lower)
+            && self.stage != Stage::Close;
+        let gripper = if open { 1.0 } else { 0.0 };
+        self.steps_in_stage += 1;
+        let ee = world.ee_pose();
+        match self.stage {
+            Stage::Done => Ok(None),
+            Stage::Close | Stage::Release => {
+                if self.steps_in_stage > GRIPPER_STEPS {
+                    self.advance();
+                    return Ok(None);
+                }
+                Ok(Some(Action::EeDelta([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper])))
+            }
+            Stage::Hold => {
+                if self.steps_in_stage > self.hold_steps {
+                    self.advance();
+                    return Ok(None);
+                }
+                Ok(Some(Action::EeDelta([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper])))
+            }
+            _ => {
+                if self.target.is_none() {
+                    let t = self.waypoint(world, &to_base)?;
+                    self.target = Some(t);
+                }
+                let target = self.target.unwrap_or(ee);
+                let dp = target.translation.vector - ee.translation.vector;
+                let ang = ee.rotation.angle_to(&target.rotation);
+                if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE) || self.steps_in_stage > WAYPOINT_BUDGET {
+                    self.advance();
+                    return Ok(None);
+                }
+                Ok(Some(delta_action(&ee, &target, gripper)))
+            }
+        }
+    }
+
+    /// The base-frame end-effector target of the current stage.
+    fn waypoint(&mut self, world: &World, to_base: &dyn Fn(Vector3<f64>) -> Vector3<f64>) -> Result<Isometry3<f64>> {
+        let ee = world.ee_pose();
+        let current = ee.translation.vector;
+        match self.stage {
+            Stage::Approach | Stage::Descend => {
+                let obj = world.object_pose(&self.goal.object)?;
+                let point_world = obj * nalgebra::Point3::from(self.grasp.point);
+                // Closing direction in the base frame.
+                let dir = world.base_pose().rotation.inverse()
+                    * obj.rotation
+                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw)
+                    * Vector3::y();
+                let p = to_base(point_world.coords);
+                let natural = p.y.atan2(p.x);
+                let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
+                self.yaw = nearest_mod_pi(raw, natural);
+                let bottom = obj.translation.z;
+                self.grasp_z = point_world.z.max(bottom + MIN_EE_HEIGHT_OVER_SUPPORT);
+                self.ee_over_bottom = self.grasp_z - bottom;
+                let z_world = if self.stage == Stage::Approach {
+                    self.grasp_z + APPROACH_HEIGHT
+                } else {
+                    self.grasp_z
+                };
+                let target = to_base(Vector3::new(point_world.x, point_world.y, z_world));
+                Ok(top_down(target, self.yaw))
+            }
+            Stage::Lift => {
+                let z = to_base(Vector3::new(0.0, 0.0, self.grasp_z + self.goal.lift)).z;
+                Ok(top_down(Vector3::new(current.x, current.y, z), self.yaw))
+            }
+            Stage::Carry | Stage::Lower => {
+                let [x, y, surface] = self.goal.place;
+                let release = surface + self.ee_over_bottom + 0.01;
+                let z = if self.stage == Stage::Carry {
+                    release.max(self.grasp_z + self.goal.lift)
+                } else {
+                    release
+                };
+                Ok(top_down(to_base(Vector3::new(x, y, z)), self.yaw))
+            }
+            Stage::Retreat => Ok(top_down(current + Vector3::new(0.0, 0.0, APPROACH_HEIGHT), self.yaw)),
+            _ => Ok(ee),
+        }
+    }
+}
+
+/// Top-down gripper (fingers pointing at -z) with the given yaw, at `p` (base frame).
+pub fn top_down(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(p),
+        euler_to_rotation(0.0, std::f64::consts::FRAC_PI_2, yaw),
+    )
+}
+
+fn nearest_mod_pi(angle: f64, reference: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let k = ((reference - angle) / pi).round();
+    angle + k * pi
+}
+
+/// The Bridge delta action moving `from` toward `to`, scaled to stay inside q01..q99.
+pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) -> Action {
+    let dp = to.translation.vector - from.translation.vector;
+    let dr = rotation_to_euler(&(to.rotation * from.rotation.inverse()));
+    let mut a = [dp.x, dp.y, dp.z, dr[0], dr[1], dr[2]];
+    // One common scale for the translation keeps the direction; rotation likewise.
+    for (range, idx) in [(0..3usize, 0), (3..6usize, 1)] {
+        let _ = idx;
+        let mut s: f64 = 1.0;
+        for i in range.clone() {
+            let lim = if a[i] >= 0.0 { BRIDGE_Q99[i] } else { -BRIDGE_Q01[i] };
+            if a[i].abs() > lim {
+                s = s.min(lim / a[i].abs());
+            }
+        }
+        for i in range {
+            a[i] *= s;
+        }
+    }
+    Action::EeDelta([a[0], a[1], a[2], a[3], a[4], a[5], gripper])
+}

@@ -1,0 +1,9 @@
+//! The WidowX 250 S: its URDF description, kinematics, and its bodies in a physics world.
+
+pub mod description;
+pub mod kinematics;
+pub mod physics;
+
+pub use description::RobotDescription;
+pub use kinematics::{IkOptions, IkSolution, Kinematics};
+pub use physics::RobotHandles;

@@ -1,0 +1,375 @@
+//! A simulated episode: the Toy Sink, the robot and the scene's objects in one Rapier world.
+//!
+//! `World::build` inserts everything from a [`SceneSpec`]; `World::step` takes one action and
+//! advances one control period, as its stages: controller (IK and the joint ramp), then per
+//! substep drive targets and one physics step, then a stability check. Queries give what
+//! scoring and policies need: end-effector pose, object poses, finger contacts.
+
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+
+use crate::action::Action;
+use crate::assets::SimAssets;
+use crate::controller::{ControlInfo, Controller};
+use crate::error::{Result, SimError};
+use crate::math::{euler_to_rotation, iso_to_pose, pose_to_iso};
+use crate::robot::physics::{insert_robot, ROBOT_GROUP, SCENE_GROUP};
+use crate::robot::RobotHandles;
+use crate::scene::*;
+use crate::settings::SimSettings;
+
+/// An object instance in the world.
+#[derive(Clone, Debug)]
+pub struct ObjectInstance {
+    /// Instance name.
+    pub name: String,
+    /// Catalog id.
+    pub id: String,
+    /// Its body.
+    pub body: RigidBodyHandle,
+    /// Its colliders.
+    pub colliders: Vec<ColliderHandle>,
+}
+
+/// Wall-clock time spent in each stage of a step, in seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimings {
+    /// Action to joint targets (IK).
+    pub controller: f64,
+    /// Drive updates and physics substeps.
+    pub physics: f64,
+}
+
+/// What happened during one control step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepInfo {
+    /// What the controller did with the action.
+    pub control: ControlInfo,
+    /// Stage timings.
+    pub timings: StepTimings,
+}
+
+/// A running episode.
+pub struct World {
+    physics: PhysicsWorld,
+    robot: RobotHandles,
+    controller: Controller,
+    objects: Vec<ObjectInstance>,
+    settings: SimSettings,
+    steps: u64,
+}
+
+impl World {
+    /// Builds the Toy Sink with the robot and the scene's objects.
+    pub fn build(assets: &SimAssets, scene: &SceneSpec, settings: &SimSettings) -> Result<Self> {
+        let mut physics = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            ..Default::default()
+        };
+        let ip = &mut physics.integration_parameters;
+        ip.dt = settings.dt() as Real;
+        ip.num_solver_iterations = settings.solver_iterations.max(1);
+        ip.num_internal_pgs_iterations = settings.internal_pgs_iterations.max(1);
+        ip.contact_softness =
+            SpringCoefficients::new(settings.contact_frequency, settings.contact_damping_ratio);
+        ip.contact_recycling = settings.contact_recycling;
+
+        insert_fixtures(assets, settings, &mut physics.colliders);
+
+        let base_pose = Isometry3::from_parts(
+            Translation3::new(ROBOT_BASE_POSITION[0], ROBOT_BASE_POSITION[1], ROBOT_BASE_POSITION[2]),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ROBOT_BASE_YAW),
+        );
+        if let Some(v) = scene.robot_qpos.iter().find(|v| !v.is_finite()) {
+            return Err(SimError::Scene(format!("robot_qpos holds a non-finite value {v}")));
+        }
+        let robot = insert_robot(
+            &assets.robot,
+            settings,
+            &base_pose,
+            &scene.robot_qpos,
+            &mut physics.bodies,
+            &mut physics.colliders,
+            &mut physics.multibody_joints,
+        )?;
+        let mut q0 = [0.0; 6];
+        q0.copy_from_slice(&scene.robot_qpos[..6]);
+        let controller = Controller::new(
+            assets.kinematics.clone(),
+            q0,
+            assets.robot.left_finger.limits,
+            scene.robot_qpos[6] > 0.5 * (assets.robot.left_finger.limits[0] + assets.robot.left_finger.limits[1]),
+            settings,
+        );
+
+        let mut objects = Vec::new();
+        for placed in &scene.objects {
+            let name = if placed.name.is_empty() { placed.id.clone() } else { placed.name.clone() };
+            if objects.iter().any(|o: &ObjectInstance| o.name == name) {
+                return Err(SimError::Scene(format!("two objects are named `{name}`")));
+            }
+            if placed.position.iter().chain(&placed.rpy).any(|v| !v.is_finite()) {
+                return Err(SimError::Scene(format!("object `{name}` has a non-finite pose")));
+            }
+            let model = assets.object(&placed.id)?;
+            let pose = Isometry3::from_parts(
+                Translation3::new(placed.position[0], placed.position[1], placed.position[2]),
+                euler_to_rotation(placed.rpy[0], placed.rpy[1], placed.rpy[2]),
+            );
+            let body = physics.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(iso_to_pose(&pose))
+                    .angular_damping(0.05)
+                    .build(),
+            );
+            let volume: Real = model.parts.iter().map(|(_, s)| s.mass_properties(1.0).mass()).sum();
+            let density = model.entry.mass as Real / volume.max(1e-9);
+            let colliders = model
+                .parts
+                .iter()
+                .map(|(p, s)| {
+                    let c = ColliderBuilder::new(s.clone())
+                        .position(*p)
+                        .density(density)
+                        .friction(model.entry.friction as Real)
+                        .restitution(0.0)
+                        .collision_groups(InteractionGroups::new(
+                            SCENE_GROUP,
+                            ROBOT_GROUP | SCENE_GROUP,
+                            InteractionTestMode::And,
+                        ))
+                        .build();
+                    physics.colliders.insert_with_parent(c, body, &mut physics.bodies)
+                })
+                .collect();
+            objects.push(ObjectInstance {
+                name,
+                id: placed.id.clone(),
+                body,
+                colliders,
+            });
+        }
+        Ok(Self {
+            physics,
+            robot,
+            controller,
+            objects,
+            settings: settings.clone(),
+            steps: 0,
+        })
+    }
+
+    /// Applies one action and advances one control period.
+    pub fn step(&mut self, action: &Action) -> Result<StepInfo> {
+        let t0 = Instant::now();
+        let control = self.controller.set_action(action)?;
+        let t1 = Instant::now();
+        for k in 0..self.settings.substeps() {
+            let (q, qd, finger) = self.controller.substep_targets(k);
+            self.robot
+                .set_targets(&mut self.physics.multibody_joints, &q, &qd, finger);
+            self.physics.step();
+        }
+        self.check_stable()?;
+        self.steps += 1;
+        let t2 = Instant::now();
+        Ok(StepInfo {
+            control,
+            timings: StepTimings {
+                controller: (t1 - t0).as_secs_f64(),
+                physics: (t2 - t1).as_secs_f64(),
+            },
+        })
+    }
+
+    /// Advances `seconds` of simulated time holding the current targets.
+    pub fn settle(&mut self, seconds: f64) -> Result<()> {
+        let hold = Action::Joints {
+            q: *self.controller.joint_target(),
+            gripper: if self.controller.gripper_open() { 1.0 } else { 0.0 },
+        };
+        let n = (seconds * self.settings.control_hz).round() as usize;
+        for _ in 0..n {
+            self.step(&hold)?;
+        }
+        Ok(())
+    }
+
+    fn check_stable(&self) -> Result<()> {
+        for (_, b) in self.physics.bodies.iter() {
+            let p = b.translation();
+            let v = b.linvel();
+            if !(p.is_finite() && v.is_finite()) {
+                return Err(SimError::Unstable("a body has a non-finite position or velocity".into()));
+            }
+            if p.length() > 10.0 || v.length() > 50.0 {
+                return Err(SimError::Unstable(format!(
+                    "a body left the scene (position {p:?}, speed {} m/s)",
+                    v.length()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Control steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.steps as f64 / self.settings.control_hz
+    }
+
+    /// The settings this world runs with.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// The controller (target pose, joint targets, kinematics).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Robot base pose in the world.
+    pub fn base_pose(&self) -> &Isometry3<f64> {
+        &self.robot.base_pose
+    }
+
+    /// Measured end-effector (`ee_gripper_link`) pose in the robot base frame.
+    pub fn ee_pose(&self) -> Isometry3<f64> {
+        let world = pose_to_iso(self.physics.bodies[self.robot.ee_body].position());
+        self.robot.base_pose.inverse() * world
+    }
+
+    /// Measured joint positions: six arm joints, then left and right finger.
+    pub fn joint_positions(&self) -> [f64; 8] {
+        self.robot.joint_positions(&self.physics.multibody_joints)
+    }
+
+    /// Gap between the finger pads (m).
+    pub fn gripper_gap(&self) -> f64 {
+        let q = self.joint_positions();
+        q[6] + q[7] - 0.022
+    }
+
+    /// The object instances.
+    pub fn objects(&self) -> &[ObjectInstance] {
+        &self.objects
+    }
+
+    fn object(&self, name: &str) -> Result<&ObjectInstance> {
+        self.objects.iter().find(|o| o.name == name).ok_or_else(|| {
+            SimError::UnknownObject {
+                id: name.to_string(),
+                hint: format!(
+                    " (objects in this scene: {})",
+                    self.objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+                ),
+            }
+        })
+    }
+
+    /// World pose of an object's frame (bottom centre).
+    pub fn object_pose(&self, name: &str) -> Result<Isometry3<f64>> {
+        let o = self.object(name)?;
+        Ok(pose_to_iso(self.physics.bodies[o.body].position()))
+    }
+
+    /// Linear speed of an object (m/s).
+    pub fn object_speed(&self, name: &str) -> Result<f64> {
+        let o = self.object(name)?;
+        Ok(self.physics.bodies[o.body].linvel().length() as f64)
+    }
+
+    /// Whether the left and right finger pads touch the object.
+    pub fn finger_contacts(&self, name: &str) -> Result<[bool; 2]> {
+        let o = self.object(name)?;
+        let np = &self.physics.narrow_phase;
+        let touch = |pad: ColliderHandle| {
+            o.colliders.iter().any(|c| {
+                np.contact_pair(pad, *c)
+                    .is_some_and(|p| p.has_any_active_contact())
+            })
+        };
+        Ok([touch(self.robot.pads[0]), touch(self.robot.pads[1])])
+    }
+
+    /// Whether two objects touch.
+    pub fn objects_touch(&self, a: &str, b: &str) -> Result<bool> {
+        let (a, b) = (self.object(a)?, self.object(b)?);
+        let np = &self.physics.narrow_phase;
+        Ok(a.colliders.iter().any(|ca| {
+            b.colliders.iter().any(|cb| {
+                np.contact_pair(*ca, *cb)
+                    .is_some_and(|p| p.has_any_active_contact())
+            })
+        }))
+    }
+
+    /// Centre of the finger pads in the end-effector frame (m): where a grasp closes.
+    pub fn pad_centre_in_ee(&self) -> Vector3<f64> {
+        let ee = pose_to_iso(self.physics.bodies[self.robot.ee_body].position());
+        let mut c = Vector3::zeros();
+        for pad in self.robot.pads {
+            let col = &self.physics.colliders[pad];
+            let parent = col.parent().map(|h| *self.physics.bodies[h].position());
+            let pose = parent.unwrap_or(Pose::IDENTITY) * col.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+            c += pose_to_iso(&pose).translation.vector;
+        }
+        ee.inverse_transform_point(&(c / 2.0).into()).coords
+    }
+
+    /// Poses of every body, in insertion order: the world's full state for determinism checks.
+    pub fn body_poses(&self) -> Vec<[f32; 7]> {
+        self.physics
+            .bodies
+            .iter()
+            .map(|(_, b)| {
+                let p = b.position();
+                let (t, r) = (p.translation, p.rotation);
+                [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
+            })
+            .collect()
+    }
+}
+
+fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut ColliderSet) {
+    let fixture = |shape: SharedShape, pose: Pose| {
+        ColliderBuilder::new(shape)
+            .position(pose)
+            .friction(settings.fixture_friction)
+            .collision_groups(InteractionGroups::new(
+                SCENE_GROUP,
+                ROBOT_GROUP | SCENE_GROUP,
+                InteractionTestMode::And,
+            ))
+            .build()
+    };
+    let f = |x: f64| x as Real;
+    // Counter top: spans the reachable area, 5 cm thick.
+    let counter_half = Vector::new(0.45, 0.55, 0.025);
+    colliders.insert(fixture(
+        SharedShape::cuboid(counter_half.x, counter_half.y, counter_half.z),
+        Pose::from_translation(Vector::new(-0.10, 0.05, f(COUNTER_HEIGHT) - counter_half.z)),
+    ));
+    // Sink basin: SimplerEnv's 82 convex parts.
+    let sink_pose = Pose::from_translation(Vector::new(f(SINK_POSITION[0]), f(SINK_POSITION[1]), f(SINK_POSITION[2])));
+    for (p, s) in &assets.sink {
+        colliders.insert(fixture(s.clone(), sink_pose * *p));
+    }
+    // Stove plate with its burners.
+    let sp = Vector::new(f(STOVE_POSITION[0]), f(STOVE_POSITION[1]), f(STOVE_POSITION[2]));
+    colliders.insert(fixture(
+        SharedShape::cuboid(f(STOVE_SIZE[0] / 2.0), f(STOVE_SIZE[1] / 2.0), f(STOVE_SIZE[2] / 2.0)),
+        Pose::from_translation(sp + Vector::new(0.0, 0.0, f(STOVE_SIZE[2] / 2.0))),
+    ));
+    // Back wall.
+    colliders.insert(fixture(
+        SharedShape::cuboid(0.01, 0.55, 0.3),
+        Pose::from_translation(Vector::new(f(BACK_WALL_X) - 0.01, 0.05, f(COUNTER_HEIGHT) + 0.3)),
+    ));
+}
