@@ -78,17 +78,21 @@ objects:
   - id: cup_large
     name: the large cup
     mass: 0.04
-    shape: { container: { radius: 0.04, height: 0.09, wall: 0.003, segments: 16 } }
+    shape:
+      compound:
+        parts:
+          - shape: { container: { radius: 0.04, height: 0.09, wall: 0.004, segments: 16 } }
+          - { shape: { box: { size: [0.03, 0.012, 0.05] } }, offset: [0.052, 0.0, 0.05] }
     look: { colour: [0.95, 0.95, 0.95] }
-    grasp: { point: [0.0385, 0.0, 0.075], yaw: 1.5707963, width: 0.003 }
-    source: "toy mug, 80 mm across: grasped by its wall"
+    grasp: { point: [0.055, 0.0, 0.065], width: 0.012 }
+    source: "toy mug, 80 mm across: grasped by its 12 mm handle"
   - id: bowl
     name: the bowl
     mass: 0.06
-    shape: { container: { radius: 0.06, height: 0.045, wall: 0.004, segments: 16 } }
+    shape: { container: { radius: 0.06, height: 0.045, wall: 0.01, segments: 16 } }
     look: { colour: [0.95, 0.60, 0.70] }
-    grasp: { point: [0.058, 0.0, 0.032], yaw: 1.5707963, width: 0.004 }
-    source: "toy bowl, 120 mm across: grasped by its rim"
+    grasp: { point: [0.055, 0.0, 0.035], yaw: 1.5707963, width: 0.01 }
+    source: "toy bowl, 120 mm across, 10 mm thick moulded rim: grasped by its rim"
   - id: bottle
     name: the bottle
     mass: 0.05

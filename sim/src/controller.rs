@@ -16,6 +16,9 @@ use crate::settings::SimSettings;
 
 /// Turns actions into per-substep joint targets; finger targets are the URDF limits of
 /// `left_finger` (upper = open, lower = closed).
+/// How far past the closed limit the finger drive aims (m).
+const CLOSE_OVERDRIVE: f64 = 0.005;
+
 #[derive(Clone, Debug)]
 pub struct Controller {
     kin: Kinematics,
@@ -131,10 +134,13 @@ impl Controller {
                 qd[i] = d / (n as f64 * self.dt);
             }
         }
+        // Closing drives 5 mm past the closed limit, so the grip force saturates at the URDF
+        // effort on any object, thin or thick, as the real gripper's current limit does; the
+        // joint limit stops the fingers when nothing is between them.
         let finger = if self.gripper_open {
             self.finger_limits[1]
         } else {
-            self.finger_limits[0]
+            self.finger_limits[0] - CLOSE_OVERDRIVE
         };
         (q, qd, finger)
     }

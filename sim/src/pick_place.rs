@@ -17,8 +17,13 @@ use crate::world::World;
 /// Height of the fingertips below `ee_gripper_link` plus a clearance over the support (m):
 /// the fingertip is 15.6 mm beyond the end-effector point, and stops 3.4 mm above the surface.
 const MIN_EE_HEIGHT_OVER_SUPPORT: f64 = 0.019;
+/// Largest height of an object's top above the end-effector point that the gripper body clears
+/// (m): the finger pads end 27.4 mm above `ee_gripper_link`, where the gripper bar begins.
+const MAX_TOP_OVER_EE: f64 = 0.024;
 /// Height above the grasp at which the gripper approaches and retreats (m).
 const APPROACH_HEIGHT: f64 = 0.08;
+/// Height above its resting height at which the object is released (m).
+const RELEASE_DROP: f64 = 0.005;
 /// Position tolerance for reaching a waypoint (m).
 const REACH_TOLERANCE: f64 = 0.003;
 /// Orientation tolerance for reaching a waypoint (rad).
@@ -82,6 +87,8 @@ pub struct PickPlace {
     /// Height of the end-effector above the object's bottom at the grasp.
     ee_over_bottom: f64,
     hold_steps: usize,
+    /// Horizontal offset of the object's centre from the end-effector while carried.
+    carry_offset: nalgebra::Vector2<f64>,
 }
 
 impl PickPlace {
@@ -110,6 +117,7 @@ impl PickPlace {
             grasp_z: 0.0,
             ee_over_bottom: 0.0,
             hold_steps,
+            carry_offset: nalgebra::Vector2::zeros(),
         })
     }
 
@@ -194,17 +202,29 @@ impl PickPlace {
             Stage::Approach | Stage::Descend => {
                 let obj = world.object_pose(&self.goal.object)?;
                 let point_world = obj * nalgebra::Point3::from(self.grasp.point);
-                // Closing direction in the base frame.
-                let dir = world.base_pose().rotation.inverse()
+                // Closing direction in the base frame: horizontal and perpendicular to the
+                // object's (yawed) x axis, so that a toy that rolled about its long axis is
+                // still closed across; for an object standing on end, its y axis projected.
+                let in_base = world.base_pose().rotation.inverse()
                     * obj.rotation
-                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw)
-                    * Vector3::y();
+                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw);
+                let long = in_base * Vector3::x();
+                let dir = if long.xy().norm() > 0.3 {
+                    Vector3::new(-long.y, long.x, 0.0)
+                } else {
+                    in_base * Vector3::y()
+                };
                 let p = to_base(point_world.coords);
                 let natural = p.y.atan2(p.x);
                 let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
                 self.yaw = nearest_mod_pi(raw, natural);
-                let bottom = obj.translation.z;
-                self.grasp_z = point_world.z.max(bottom + MIN_EE_HEIGHT_OVER_SUPPORT);
+                // The toy's actual extent: one that rolled has its frame origin on its side.
+                let (lo, hi) = world.object_aabb(&self.goal.object)?;
+                let (bottom, top) = (lo.z, hi.z);
+                self.grasp_z = point_world
+                    .z
+                    .max(top - MAX_TOP_OVER_EE)
+                    .max(bottom + MIN_EE_HEIGHT_OVER_SUPPORT);
                 self.ee_over_bottom = self.grasp_z - bottom;
                 let z_world = if self.stage == Stage::Approach {
                     self.grasp_z + APPROACH_HEIGHT
@@ -219,8 +239,15 @@ impl PickPlace {
                 Ok(top_down(Vector3::new(current.x, current.y, z), self.yaw))
             }
             Stage::Carry | Stage::Lower => {
+                // Put the object's centre, not the grasp point, over the place point.
+                let obj = world.object_pose(&self.goal.object)?.translation.vector;
+                let ee_world = (world.base_pose() * ee).translation.vector;
+                if self.stage == Stage::Carry {
+                    self.carry_offset = (obj - ee_world).xy();
+                }
                 let [x, y, surface] = self.goal.place;
-                let release = surface + self.ee_over_bottom + 0.01;
+                let (x, y) = (x - self.carry_offset.x, y - self.carry_offset.y);
+                let release = surface + self.ee_over_bottom + RELEASE_DROP;
                 let z = if self.stage == Stage::Carry {
                     release.max(self.grasp_z + self.goal.lift)
                 } else {

@@ -121,7 +121,9 @@ impl World {
             let body = physics.bodies.insert(
                 RigidBodyBuilder::dynamic()
                     .pose(iso_to_pose(&pose))
-                    .angular_damping(0.05)
+                    // Stands in for rolling resistance, which Rapier does not model: without it
+                    // round toys (corn, bottles on their side) roll off surfaces forever.
+                    .angular_damping(0.3)
                     .build(),
             );
             let volume: Real = model.parts.iter().map(|(_, s)| s.mass_properties(1.0).mass()).sum();
@@ -279,6 +281,23 @@ impl World {
         Ok(pose_to_iso(self.physics.bodies[o.body].position()))
     }
 
+    /// World-frame bounding box of an object's colliders: (mins, maxs).
+    pub fn object_aabb(&self, name: &str) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        let o = self.object(name)?;
+        let body = *self.physics.bodies[o.body].position();
+        let mut lo = Vector3::repeat(f64::MAX);
+        let mut hi = Vector3::repeat(f64::MIN);
+        for c in &o.colliders {
+            let col = &self.physics.colliders[*c];
+            let pose = body * col.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+            let a = col.shape().compute_aabb(&pose);
+            let (mn, mx) = (a.mins, a.maxs);
+            lo = lo.inf(&Vector3::new(mn.x as f64, mn.y as f64, mn.z as f64));
+            hi = hi.sup(&Vector3::new(mx.x as f64, mx.y as f64, mx.z as f64));
+        }
+        Ok((lo, hi))
+    }
+
     /// Linear speed of an object (m/s).
     pub fn object_speed(&self, name: &str) -> Result<f64> {
         let o = self.object(name)?;
@@ -350,11 +369,12 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
             .build()
     };
     let f = |x: f64| x as Real;
-    // Counter top: spans the reachable area, 5 cm thick.
-    let counter_half = Vector::new(0.45, 0.55, 0.025);
+    // Counter top: 1.2 x 2.4 m, 5 cm thick, well beyond the arm's reach on every side (the far
+    // end, out of reach, is a parking area for tests and distractors).
+    let counter_half = Vector::new(0.6, 1.2, 0.025);
     colliders.insert(fixture(
         SharedShape::cuboid(counter_half.x, counter_half.y, counter_half.z),
-        Pose::from_translation(Vector::new(-0.10, 0.05, f(COUNTER_HEIGHT) - counter_half.z)),
+        Pose::from_translation(Vector::new(-0.10, -0.60, f(COUNTER_HEIGHT) - counter_half.z)),
     ));
     // Sink basin: SimplerEnv's 82 convex parts.
     let sink_pose = Pose::from_translation(Vector::new(f(SINK_POSITION[0]), f(SINK_POSITION[1]), f(SINK_POSITION[2])));
@@ -369,7 +389,7 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
     ));
     // Back wall.
     colliders.insert(fixture(
-        SharedShape::cuboid(0.01, 0.55, 0.3),
-        Pose::from_translation(Vector::new(f(BACK_WALL_X) - 0.01, 0.05, f(COUNTER_HEIGHT) + 0.3)),
+        SharedShape::cuboid(0.01, 1.2, 0.3),
+        Pose::from_translation(Vector::new(f(BACK_WALL_X) - 0.01, -0.60, f(COUNTER_HEIGHT) + 0.3)),
     ));
 }
