@@ -37,7 +37,12 @@ pub struct Record {
 }
 
 /// Runs a full pick and place of `object` in `world` to `place`.
-pub fn pick_and_place(world: &mut World, object: &str, place: [f64; 3], hold: f64) -> Result<Record> {
+pub fn pick_and_place(
+    world: &mut World,
+    object: &str,
+    place: [f64; 3],
+    hold: f64,
+) -> Result<Record> {
     let mut pp = PickPlace::new(
         world,
         assets(),

@@ -40,24 +40,39 @@ fn missing_mesh_names_the_mesh_and_the_urdf() {
     let e = RobotDescription::load(&p).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, SimError::Mesh { .. }), "{e:?}");
-    assert!(msg.contains("WXSA-250-M-1-Base") && msg.contains("wx250s.urdf"), "{msg}");
+    assert!(
+        msg.contains("WXSA-250-M-1-Base") && msg.contains("wx250s.urdf"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn urdf_without_the_end_effector_link_is_rejected() {
     let src = std::fs::read_to_string(assets().dir.join("widowx250s/wx250s.urdf")).unwrap();
     let renamed = src.replace("ee_gripper_link", "some_other_link");
-    let e = RobotDescription::from_str(&renamed, Path::new("edited.urdf"), &assets().dir.join("widowx250s"))
-        .unwrap_err();
-    assert!(e.to_string().contains("ee_gripper_link") && e.to_string().contains("edited.urdf"), "{e}");
+    let e = RobotDescription::from_str(
+        &renamed,
+        Path::new("edited.urdf"),
+        &assets().dir.join("widowx250s"),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("ee_gripper_link") && e.to_string().contains("edited.urdf"),
+        "{e}"
+    );
 }
 
 #[test]
 fn unknown_object_id_suggests_the_nearest() {
     let scene = SceneSpec::with_objects(vec![PlacedObject::on_counter("carot", 0.0, -0.13, 0.0)]);
-    let e = World::build(assets(), &scene, &SimSettings::default()).err().unwrap();
+    let e = World::build(assets(), &scene, &SimSettings::default())
+        .err()
+        .unwrap();
     let msg = e.to_string();
-    assert!(msg.contains("`carot`") && msg.contains("did you mean `carrot`"), "{msg}");
+    assert!(
+        msg.contains("`carot`") && msg.contains("did you mean `carrot`"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -66,11 +81,20 @@ fn non_finite_action_is_an_error_naming_the_value() {
     let e = w
         .step(&Action::EeDelta([0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 1.0]))
         .unwrap_err();
-    assert!(matches!(e, SimError::NonFiniteAction { index: 1, .. }), "{e:?}");
+    assert!(
+        matches!(e, SimError::NonFiniteAction { index: 1, .. }),
+        "{e:?}"
+    );
     let e = w
-        .step(&Action::Joints { q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0], gripper: 1.0 })
+        .step(&Action::Joints {
+            q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0],
+            gripper: 1.0,
+        })
         .unwrap_err();
-    assert!(e.to_string().contains("inf") && e.to_string().contains("index 2"), "{e}");
+    assert!(
+        e.to_string().contains("inf") && e.to_string().contains("index 2"),
+        "{e}"
+    );
     // The world is unharmed and steps on.
     w.step(&Action::HOLD_OPEN).unwrap();
 }
@@ -79,8 +103,15 @@ fn non_finite_action_is_an_error_naming_the_value() {
 fn malformed_catalog_names_file_line_and_field() {
     let d = scratch("catalog");
     let p = d.join("objects.yaml");
-    std::fs::write(&p, "version: 1\nobjects:\n  - id: cube\n    name: a cube\n    mas: 0.1\n").unwrap();
+    std::fs::write(
+        &p,
+        "version: 1\nobjects:\n  - id: cube\n    name: a cube\n    mas: 0.1\n",
+    )
+    .unwrap();
     let e = sinkbench_sim::catalog::Catalog::load(&p, &assets().dir).unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("objects.yaml") && msg.contains("line 5") && msg.contains("mas"), "{msg}");
+    assert!(
+        msg.contains("objects.yaml") && msg.contains("line 5") && msg.contains("mas"),
+        "{msg}"
+    );
 }

@@ -20,9 +20,9 @@ const KNOWN_DEFECTS: &[(&str, &str)] = &[
 
 fn report(failures: Vec<String>) {
     let (known, real): (Vec<_>, Vec<_>) = failures.into_iter().partition(|f| {
-        KNOWN_DEFECTS
-            .iter()
-            .any(|(id, what)| f.starts_with(&format!("{id}: ")) && f.contains(what) && f.matches("; ").count() == 0)
+        KNOWN_DEFECTS.iter().any(|(id, what)| {
+            f.starts_with(&format!("{id}: ")) && f.contains(what) && f.matches("; ").count() == 0
+        })
     });
     for k in &known {
         eprintln!("known defect (issue 2): {k}");
@@ -42,7 +42,11 @@ fn graspable() -> Vec<String> {
 #[test]
 fn every_graspable_object_is_lifted_held_and_placed_on_the_plate() {
     let ids = graspable();
-    assert!(ids.len() >= 20, "catalog has only {} graspable objects", ids.len());
+    assert!(
+        ids.len() >= 20,
+        "catalog has only {} graspable objects",
+        ids.len()
+    );
     let failures: Vec<String> = ids
         .par_iter()
         .filter_map(|id| {
@@ -102,7 +106,10 @@ fn every_graspable_object_is_placed_in_the_sink() {
                 let below_rim = p.z > SINK_BASIN_FLOOR - 0.01 && p.z < SINK_RIM - 0.015;
                 let resting = w.object_speed(id)? < 0.02;
                 Ok((!(inside_x && inside_y && below_rim && resting)).then(|| {
-                    format!("{id}: not resting in the sink: at ({:.3}, {:.3}, {:.3})", p.x, p.y, p.z)
+                    format!(
+                        "{id}: not resting in the sink: at ({:.3}, {:.3}, {:.3})",
+                        p.x, p.y, p.z
+                    )
                 }))
             };
             match check() {

@@ -14,7 +14,10 @@ mod rand_free {
     pub struct Lcg(pub u64);
     impl Lcg {
         pub fn next_f64(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
         }
     }
@@ -33,8 +36,12 @@ fn untouched_objects_stay_at_rest_for_ten_seconds() {
             PlacedObject::on_counter(id, 0.44 - 0.20 * col as f64, -0.55 - 0.20 * row as f64, 0.0)
         })
         .collect();
-    let mut w = World::build(assets(), &SceneSpec::with_objects(objects), &SimSettings::default())
-        .expect("scene builds");
+    let mut w = World::build(
+        assets(),
+        &SceneSpec::with_objects(objects),
+        &SimSettings::default(),
+    )
+    .expect("scene builds");
     // Round toys (eggplant, corn) first roll onto a stable face.
     w.settle(3.0).expect("settles");
     let start: Vec<_> = ids.iter().map(|id| w.object_pose(id).unwrap()).collect();
@@ -54,7 +61,8 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
     let mut w = World::build(assets(), &SceneSpec::default(), &SimSettings::default()).unwrap();
     // Rise clear of the sink rim first: the start pose hangs over the basin.
     for _ in 0..2 {
-        w.step(&Action::EeDelta([0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 1.0])).unwrap();
+        w.step(&Action::EeDelta([0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 1.0]))
+            .unwrap();
     }
     let mut rng = Lcg(7);
     let (mut worst_p, mut worst_r) = (0.0f64, 0.0f64);
@@ -65,7 +73,10 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
         }
         // Keep the random walk inside a box above the counter, away from the sink.
         let t = w.controller().target_pose().translation.vector;
-        for (i, (lo, hi)) in [(0.18, 0.34), (-0.05, 0.20), (0.15, 0.30)].iter().enumerate() {
+        for (i, (lo, hi)) in [(0.18, 0.34), (-0.05, 0.20), (0.15, 0.30)]
+            .iter()
+            .enumerate()
+        {
             if (t[i] < *lo && a[i] < 0.0) || (t[i] > *hi && a[i] > 0.0) {
                 a[i] = -a[i];
             }
@@ -80,12 +91,21 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
         worst_p = worst_p.max((target.translation.vector - ee.translation.vector).norm());
         worst_r = worst_r.max(target.rotation.angle_to(&ee.rotation).to_degrees());
     }
-    assert!(worst_p < 0.005, "worst position error {:.2} mm", worst_p * 1e3);
+    assert!(
+        worst_p < 0.005,
+        "worst position error {:.2} mm",
+        worst_p * 1e3
+    );
     assert!(worst_r < 3.0, "worst orientation error {worst_r:.2} deg");
 }
 
 fn episode(seed: u64) -> Vec<Vec<[f32; 7]>> {
-    let mut w = World::build(assets(), &pick_scene("green_cube", 0.1 * seed as f64), &SimSettings::default()).unwrap();
+    let mut w = World::build(
+        assets(),
+        &pick_scene("green_cube", 0.1 * seed as f64),
+        &SimSettings::default(),
+    )
+    .unwrap();
     let mut rng = Lcg(seed);
     let mut traj = Vec::new();
     for _ in 0..15 {
@@ -104,24 +124,48 @@ fn episode(seed: u64) -> Vec<Vec<[f32; 7]>> {
 fn same_episode_gives_bit_identical_trajectories_on_any_thread() {
     let reference: Vec<_> = (1..=4).map(episode).collect();
     for threads in [1, 3] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let parallel: Vec<_> = pool.install(|| (1..=4u64).into_par_iter().map(episode).collect());
-        assert!(parallel == reference, "trajectories differ with {threads} threads");
+        assert!(
+            parallel == reference,
+            "trajectories differ with {threads} threads"
+        );
     }
-    assert!(reference[0] != reference[1], "different seeds should give different trajectories");
+    assert!(
+        reference[0] != reference[1],
+        "different seeds should give different trajectories"
+    );
 }
 
 #[test]
 fn out_of_reach_targets_are_clamped_and_flagged_not_panicking() {
     let mut w = World::build(assets(), &SceneSpec::default(), &SimSettings::default()).unwrap();
     let info = w
-        .step(&Action::EePose { position: [2.0, 0.0, 0.2], rpy: [0.0, 1.57, 0.0], gripper: 1.0 })
+        .step(&Action::EePose {
+            position: [2.0, 0.0, 0.2],
+            rpy: [0.0, 1.57, 0.0],
+            gripper: 1.0,
+        })
         .unwrap();
     assert!(info.control.clamped, "a target 2 m away must be flagged");
     let q = *w.controller().joint_target();
     for (qi, [lo, hi]) in q.iter().zip(w.controller().kinematics().limits()) {
-        assert!(*qi >= *lo && *qi <= *hi, "joint target {qi} outside [{lo}, {hi}]");
+        assert!(
+            *qi >= *lo && *qi <= *hi,
+            "joint target {qi} outside [{lo}, {hi}]"
+        );
     }
-    let info = w.step(&Action::Joints { q: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0], gripper: 0.0 }).unwrap();
-    assert!(info.control.clamped, "shoulder 5 rad exceeds its limit and must be flagged");
+    let info = w
+        .step(&Action::Joints {
+            q: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0],
+            gripper: 0.0,
+        })
+        .unwrap();
+    assert!(
+        info.control.clamped,
+        "shoulder 5 rad exceeds its limit and must be flagged"
+    );
 }

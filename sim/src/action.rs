@@ -42,10 +42,17 @@ impl Action {
                 rpy,
                 gripper,
             } => (
-                position.iter().chain(rpy).chain([gripper]).copied().collect(),
+                position
+                    .iter()
+                    .chain(rpy)
+                    .chain([gripper])
+                    .copied()
+                    .collect(),
                 "ee_pose",
             ),
-            Action::Joints { q, gripper } => (q.iter().chain([gripper]).copied().collect(), "joints"),
+            Action::Joints { q, gripper } => {
+                (q.iter().chain([gripper]).copied().collect(), "joints")
+            }
         };
         match values.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(SimError::NonFiniteAction {

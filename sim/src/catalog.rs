@@ -220,7 +220,9 @@ impl Catalog {
                 }
             }
             check_paths(&o.shape, assets_dir, path).map_err(|e| match e {
-                SimError::Mesh { mesh, message, .. } => bad(format!("{}: {message}", mesh.display())),
+                SimError::Mesh { mesh, message, .. } => {
+                    bad(format!("{}: {message}", mesh.display()))
+                }
                 e => e,
             })?;
             if entries.contains_key(&o.id) {

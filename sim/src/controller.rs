@@ -14,11 +14,11 @@ use crate::math::euler_to_rotation;
 use crate::robot::{IkOptions, Kinematics};
 use crate::settings::SimSettings;
 
-/// Turns actions into per-substep joint targets; finger targets are the URDF limits of
-/// `left_finger` (upper = open, lower = closed).
 /// How far past the closed limit the finger drive aims (m).
 const CLOSE_OVERDRIVE: f64 = 0.005;
 
+/// The Bridge controller of one robot: turns actions into per-substep joint targets; finger
+/// targets come from the URDF limits of `left_finger` (upper = open, lower = closed).
 #[derive(Clone, Debug)]
 pub struct Controller {
     kin: Kinematics,
@@ -45,7 +45,13 @@ pub struct ControlInfo {
 
 impl Controller {
     /// A controller holding joint configuration `q0` with the gripper open or closed.
-    pub fn new(kin: Kinematics, q0: [f64; 6], finger_limits: [f64; 2], gripper_open: bool, settings: &SimSettings) -> Self {
+    pub fn new(
+        kin: Kinematics,
+        q0: [f64; 6],
+        finger_limits: [f64; 2],
+        gripper_open: bool,
+        settings: &SimSettings,
+    ) -> Self {
         let target_pose = kin.forward(&q0);
         let n = settings.substeps();
         Self {
@@ -56,7 +62,8 @@ impl Controller {
             q_target: q0,
             finger_limits,
             gripper_open,
-            ramp_substeps: ((n as f64 * settings.interpolation_fraction).round() as usize).clamp(1, n),
+            ramp_substeps: ((n as f64 * settings.interpolation_fraction).round() as usize)
+                .clamp(1, n),
             dt: settings.dt(),
         }
     }

@@ -104,7 +104,10 @@ impl PickPlace {
             })?;
         let model = assets.object(&inst.id)?;
         let grasp = model.grasp().ok_or_else(|| {
-            SimError::Scene(format!("object `{}` has no grasp hint: it does not fit the gripper", inst.id))
+            SimError::Scene(format!(
+                "object `{}` has no grasp hint: it does not fit the gripper",
+                inst.id
+            ))
         })?;
         let hold_steps = (goal.hold * world.settings().control_hz).round() as usize;
         Ok(Self {
@@ -156,8 +159,10 @@ impl PickPlace {
     fn act_in_stage(&mut self, world: &World) -> Result<Option<Action>> {
         let base = *world.base_pose();
         let to_base = |p: Vector3<f64>| base.inverse_transform_point(&p.into()).coords;
-        let open = !matches!(self.stage, Stage::Lift | Stage::Hold | Stage::Carry | Stage::Lower)
-            && self.stage != Stage::Close;
+        let open = !matches!(
+            self.stage,
+            Stage::Lift | Stage::Hold | Stage::Carry | Stage::Lower
+        ) && self.stage != Stage::Close;
         let gripper = if open { 1.0 } else { 0.0 };
         self.steps_in_stage += 1;
         let ee = world.ee_pose();
@@ -168,14 +173,18 @@ impl PickPlace {
                     self.advance();
                     return Ok(None);
                 }
-                Ok(Some(Action::EeDelta([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper])))
+                Ok(Some(Action::EeDelta([
+                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper,
+                ])))
             }
             Stage::Hold => {
                 if self.steps_in_stage > self.hold_steps {
                     self.advance();
                     return Ok(None);
                 }
-                Ok(Some(Action::EeDelta([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper])))
+                Ok(Some(Action::EeDelta([
+                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper,
+                ])))
             }
             _ => {
                 if self.target.is_none() {
@@ -185,7 +194,9 @@ impl PickPlace {
                 let target = self.target.unwrap_or(ee);
                 let dp = target.translation.vector - ee.translation.vector;
                 let ang = ee.rotation.angle_to(&target.rotation);
-                if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE) || self.steps_in_stage > WAYPOINT_BUDGET {
+                if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
+                    || self.steps_in_stage > WAYPOINT_BUDGET
+                {
                     self.advance();
                     return Ok(None);
                 }
@@ -195,7 +206,11 @@ impl PickPlace {
     }
 
     /// The base-frame end-effector target of the current stage.
-    fn waypoint(&mut self, world: &World, to_base: &dyn Fn(Vector3<f64>) -> Vector3<f64>) -> Result<Isometry3<f64>> {
+    fn waypoint(
+        &mut self,
+        world: &World,
+        to_base: &dyn Fn(Vector3<f64>) -> Vector3<f64>,
+    ) -> Result<Isometry3<f64>> {
         let ee = world.ee_pose();
         let current = ee.translation.vector;
         match self.stage {
@@ -255,7 +270,10 @@ impl PickPlace {
                 };
                 Ok(top_down(to_base(Vector3::new(x, y, z)), self.yaw))
             }
-            Stage::Retreat => Ok(top_down(current + Vector3::new(0.0, 0.0, APPROACH_HEIGHT), self.yaw)),
+            Stage::Retreat => Ok(top_down(
+                current + Vector3::new(0.0, 0.0, APPROACH_HEIGHT),
+                self.yaw,
+            )),
             _ => Ok(ee),
         }
     }
@@ -285,7 +303,11 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
         let _ = idx;
         let mut s: f64 = 1.0;
         for i in range.clone() {
-            let lim = if a[i] >= 0.0 { BRIDGE_Q99[i] } else { -BRIDGE_Q01[i] };
+            let lim = if a[i] >= 0.0 {
+                BRIDGE_Q99[i]
+            } else {
+                -BRIDGE_Q01[i]
+            };
             if a[i].abs() > lim {
                 s = s.min(lim / a[i].abs());
             }

@@ -14,7 +14,14 @@ pub const ROBOT_BASE_POSITION: [f64; 3] = [0.127, 0.06, 0.85];
 pub const ROBOT_BASE_YAW: f64 = std::f64::consts::PI;
 /// Initial joint configuration of the Bridge sink setup (6 arm joints, 2 fingers).
 pub const SINK_INIT_QPOS: [f64; 8] = [
-    -0.2600599, -0.12875618, 0.04461369, -0.00652761, 1.7033415, -0.26983038, 0.037, 0.037,
+    -0.2600599,
+    -0.12875618,
+    0.04461369,
+    -0.00652761,
+    1.7033415,
+    -0.26983038,
+    0.037,
+    0.037,
 ];
 /// Height of the counter top the sink stands on (SimplerEnv's sink pose z = 0.88).
 pub const COUNTER_HEIGHT: f64 = 0.88;

@@ -14,7 +14,11 @@ use crate::error::{Result, SimError};
 use crate::math::{iso_to_pose, urdf_origin};
 
 /// Builds the shape as a list of convex parts in the spec's own frame.
-pub fn build_parts(spec: &ShapeSpec, assets_dir: &Path, referenced_by: &Path) -> Result<Vec<(Pose, SharedShape)>> {
+pub fn build_parts(
+    spec: &ShapeSpec,
+    assets_dir: &Path,
+    referenced_by: &Path,
+) -> Result<Vec<(Pose, SharedShape)>> {
     let f = |x: f64| x as Real;
     Ok(match spec {
         ShapeSpec::Box { size } => vec![(
@@ -47,20 +51,36 @@ pub fn build_parts(spec: &ShapeSpec, assets_dir: &Path, referenced_by: &Path) ->
             }
             vec![(Pose::IDENTITY, hull(&pts, referenced_by)?)]
         }
-        ShapeSpec::Mesh { path, scale } => load_obj_hulls(&assets_dir.join(path), *scale, referenced_by)?,
+        ShapeSpec::Mesh { path, scale } => {
+            load_obj_hulls(&assets_dir.join(path), *scale, referenced_by)?
+        }
         ShapeSpec::Ring {
             outer_radius,
             inner_radius,
             height,
             segments,
-        } => ring_segments(*outer_radius, *inner_radius, 0.0, *height, *segments, referenced_by)?,
+        } => ring_segments(
+            *outer_radius,
+            *inner_radius,
+            0.0,
+            *height,
+            *segments,
+            referenced_by,
+        )?,
         ShapeSpec::Container {
             radius,
             height,
             wall,
             segments,
         } => {
-            let mut parts = ring_segments(*radius, radius - wall, 0.0, *height, *segments, referenced_by)?;
+            let mut parts = ring_segments(
+                *radius,
+                radius - wall,
+                0.0,
+                *height,
+                *segments,
+                referenced_by,
+            )?;
             parts.push((
                 Pose::from_translation(Vector::new(0.0, 0.0, f(wall / 2.0))),
                 SharedShape::cylinder(f(wall / 2.0), f(radius - wall)),
@@ -126,7 +146,11 @@ fn ring_segments(
         for a in [a0, a1] {
             for r in [inner, outer] {
                 for z in [z0, z0 + height] {
-                    pts.push(Vector::new((r * a.cos()) as Real, (r * a.sin()) as Real, z as Real));
+                    pts.push(Vector::new(
+                        (r * a.cos()) as Real,
+                        (r * a.sin()) as Real,
+                        z as Real,
+                    ));
                 }
             }
         }
@@ -143,7 +167,11 @@ fn hull(pts: &[Vector], referenced_by: &Path) -> Result<SharedShape> {
 }
 
 /// One convex hull per OBJ model (`o` group).
-pub fn load_obj_hulls(path: &Path, scale: f64, referenced_by: &Path) -> Result<Vec<(Pose, SharedShape)>> {
+pub fn load_obj_hulls(
+    path: &Path,
+    scale: f64,
+    referenced_by: &Path,
+) -> Result<Vec<(Pose, SharedShape)>> {
     let mesh_err = |message: String| SimError::Mesh {
         mesh: path.to_path_buf(),
         referenced_by: referenced_by.to_path_buf(),
@@ -173,7 +201,9 @@ pub fn load_obj_hulls(path: &Path, scale: f64, referenced_by: &Path) -> Result<V
         }
     }
     if out.is_empty() {
-        return Err(mesh_err("no usable geometry (no group with a 3-D convex hull)".into()));
+        return Err(mesh_err(
+            "no usable geometry (no group with a 3-D convex hull)".into(),
+        ));
     }
     Ok(out)
 }

@@ -79,11 +79,17 @@ impl World {
         insert_fixtures(assets, settings, &mut physics.colliders);
 
         let base_pose = Isometry3::from_parts(
-            Translation3::new(ROBOT_BASE_POSITION[0], ROBOT_BASE_POSITION[1], ROBOT_BASE_POSITION[2]),
+            Translation3::new(
+                ROBOT_BASE_POSITION[0],
+                ROBOT_BASE_POSITION[1],
+                ROBOT_BASE_POSITION[2],
+            ),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ROBOT_BASE_YAW),
         );
         if let Some(v) = scene.robot_qpos.iter().find(|v| !v.is_finite()) {
-            return Err(SimError::Scene(format!("robot_qpos holds a non-finite value {v}")));
+            return Err(SimError::Scene(format!(
+                "robot_qpos holds a non-finite value {v}"
+            )));
         }
         let robot = insert_robot(
             &assets.robot,
@@ -100,18 +106,30 @@ impl World {
             assets.kinematics.clone(),
             q0,
             assets.robot.left_finger.limits,
-            scene.robot_qpos[6] > 0.5 * (assets.robot.left_finger.limits[0] + assets.robot.left_finger.limits[1]),
+            scene.robot_qpos[6]
+                > 0.5 * (assets.robot.left_finger.limits[0] + assets.robot.left_finger.limits[1]),
             settings,
         );
 
         let mut objects = Vec::new();
         for placed in &scene.objects {
-            let name = if placed.name.is_empty() { placed.id.clone() } else { placed.name.clone() };
+            let name = if placed.name.is_empty() {
+                placed.id.clone()
+            } else {
+                placed.name.clone()
+            };
             if objects.iter().any(|o: &ObjectInstance| o.name == name) {
                 return Err(SimError::Scene(format!("two objects are named `{name}`")));
             }
-            if placed.position.iter().chain(&placed.rpy).any(|v| !v.is_finite()) {
-                return Err(SimError::Scene(format!("object `{name}` has a non-finite pose")));
+            if placed
+                .position
+                .iter()
+                .chain(&placed.rpy)
+                .any(|v| !v.is_finite())
+            {
+                return Err(SimError::Scene(format!(
+                    "object `{name}` has a non-finite pose"
+                )));
             }
             let model = assets.object(&placed.id)?;
             let pose = Isometry3::from_parts(
@@ -126,7 +144,11 @@ impl World {
                     .angular_damping(0.3)
                     .build(),
             );
-            let volume: Real = model.parts.iter().map(|(_, s)| s.mass_properties(1.0).mass()).sum();
+            let volume: Real = model
+                .parts
+                .iter()
+                .map(|(_, s)| s.mass_properties(1.0).mass())
+                .sum();
             let density = model.entry.mass as Real / volume.max(1e-9);
             let colliders = model
                 .parts
@@ -143,7 +165,9 @@ impl World {
                             InteractionTestMode::And,
                         ))
                         .build();
-                    physics.colliders.insert_with_parent(c, body, &mut physics.bodies)
+                    physics
+                        .colliders
+                        .insert_with_parent(c, body, &mut physics.bodies)
                 })
                 .collect();
             objects.push(ObjectInstance {
@@ -190,7 +214,11 @@ impl World {
     pub fn settle(&mut self, seconds: f64) -> Result<()> {
         let hold = Action::Joints {
             q: *self.controller.joint_target(),
-            gripper: if self.controller.gripper_open() { 1.0 } else { 0.0 },
+            gripper: if self.controller.gripper_open() {
+                1.0
+            } else {
+                0.0
+            },
         };
         let n = (seconds * self.settings.control_hz).round() as usize;
         for _ in 0..n {
@@ -204,7 +232,9 @@ impl World {
             let p = b.translation();
             let v = b.linvel();
             if !(p.is_finite() && v.is_finite()) {
-                return Err(SimError::Unstable("a body has a non-finite position or velocity".into()));
+                return Err(SimError::Unstable(
+                    "a body has a non-finite position or velocity".into(),
+                ));
             }
             if p.length() > 10.0 || v.length() > 50.0 {
                 return Err(SimError::Unstable(format!(
@@ -264,15 +294,20 @@ impl World {
     }
 
     fn object(&self, name: &str) -> Result<&ObjectInstance> {
-        self.objects.iter().find(|o| o.name == name).ok_or_else(|| {
-            SimError::UnknownObject {
+        self.objects
+            .iter()
+            .find(|o| o.name == name)
+            .ok_or_else(|| SimError::UnknownObject {
                 id: name.to_string(),
                 hint: format!(
                     " (objects in this scene: {})",
-                    self.objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+                    self.objects
+                        .iter()
+                        .map(|o| o.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
-            }
-        })
+            })
     }
 
     /// World pose of an object's frame (bottom centre).
@@ -336,7 +371,8 @@ impl World {
         for pad in self.robot.pads {
             let col = &self.physics.colliders[pad];
             let parent = col.parent().map(|h| *self.physics.bodies[h].position());
-            let pose = parent.unwrap_or(Pose::IDENTITY) * col.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+            let pose = parent.unwrap_or(Pose::IDENTITY)
+                * col.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
             c += pose_to_iso(&pose).translation.vector;
         }
         ee.inverse_transform_point(&(c / 2.0).into()).coords
@@ -374,22 +410,42 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
     let counter_half = Vector::new(0.6, 1.2, 0.025);
     colliders.insert(fixture(
         SharedShape::cuboid(counter_half.x, counter_half.y, counter_half.z),
-        Pose::from_translation(Vector::new(-0.10, -0.60, f(COUNTER_HEIGHT) - counter_half.z)),
+        Pose::from_translation(Vector::new(
+            -0.10,
+            -0.60,
+            f(COUNTER_HEIGHT) - counter_half.z,
+        )),
     ));
     // Sink basin: SimplerEnv's 82 convex parts.
-    let sink_pose = Pose::from_translation(Vector::new(f(SINK_POSITION[0]), f(SINK_POSITION[1]), f(SINK_POSITION[2])));
+    let sink_pose = Pose::from_translation(Vector::new(
+        f(SINK_POSITION[0]),
+        f(SINK_POSITION[1]),
+        f(SINK_POSITION[2]),
+    ));
     for (p, s) in &assets.sink {
         colliders.insert(fixture(s.clone(), sink_pose * *p));
     }
     // Stove plate with its burners.
-    let sp = Vector::new(f(STOVE_POSITION[0]), f(STOVE_POSITION[1]), f(STOVE_POSITION[2]));
+    let sp = Vector::new(
+        f(STOVE_POSITION[0]),
+        f(STOVE_POSITION[1]),
+        f(STOVE_POSITION[2]),
+    );
     colliders.insert(fixture(
-        SharedShape::cuboid(f(STOVE_SIZE[0] / 2.0), f(STOVE_SIZE[1] / 2.0), f(STOVE_SIZE[2] / 2.0)),
+        SharedShape::cuboid(
+            f(STOVE_SIZE[0] / 2.0),
+            f(STOVE_SIZE[1] / 2.0),
+            f(STOVE_SIZE[2] / 2.0),
+        ),
         Pose::from_translation(sp + Vector::new(0.0, 0.0, f(STOVE_SIZE[2] / 2.0))),
     ));
     // Back wall.
     colliders.insert(fixture(
         SharedShape::cuboid(0.01, 1.2, 0.3),
-        Pose::from_translation(Vector::new(f(BACK_WALL_X) - 0.01, -0.60, f(COUNTER_HEIGHT) + 0.3)),
+        Pose::from_translation(Vector::new(
+            f(BACK_WALL_X) - 0.01,
+            -0.60,
+            f(COUNTER_HEIGHT) + 0.3,
+        )),
     ));
 }

@@ -183,10 +183,13 @@ fn joint_info(urdf_index: usize, j: &urdf_rs::Joint, path: &Path) -> Result<Join
         velocity: j.limit.velocity,
         parent: j.parent.link.clone(),
         child: j.child.link.clone(),
-        mimic: j
-            .mimic
-            .as_ref()
-            .map(|m| (m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))),
+        mimic: j.mimic.as_ref().map(|m| {
+            (
+                m.joint.clone(),
+                m.multiplier.unwrap_or(1.0),
+                m.offset.unwrap_or(0.0),
+            )
+        }),
     })
 }
 

@@ -10,6 +10,9 @@ use nalgebra::{Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector
 use super::description::{JointKind, RobotDescription};
 use crate::math::{axis_rotation, rotation_error};
 
+/// Per arm joint: its axis and its origin in the base frame.
+type JointAxes = [(Vector3<f64>, Vector3<f64>); 6];
+
 /// Kinematic chain base_link → ee_gripper_link with the six arm joints as variables.
 #[derive(Clone, Debug)]
 pub struct Kinematics {
@@ -88,7 +91,7 @@ impl Kinematics {
     }
 
     /// FK plus, for each arm joint, its axis and origin in the base frame.
-    fn forward_with_axes(&self, q: &[f64; 6]) -> (Isometry3<f64>, [(Vector3<f64>, Vector3<f64>); 6]) {
+    fn forward_with_axes(&self, q: &[f64; 6]) -> (Isometry3<f64>, JointAxes) {
         let mut t = Isometry3::identity();
         let mut axes = [(Vector3::zeros(), Vector3::zeros()); 6];
         for (origin, axis, var) in &self.chain {

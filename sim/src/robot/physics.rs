@@ -139,15 +139,15 @@ pub fn insert_robot(
         UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
     );
     let joint_handle = |urdf_index: usize| -> Result<MultibodyJointHandle> {
-        handles.joints[urdf_index].joint.ok_or_else(|| {
-            SimError::Urdf {
+        handles.joints[urdf_index]
+            .joint
+            .ok_or_else(|| SimError::Urdf {
                 path: desc.urdf_path.clone(),
                 message: format!(
                     "joint `{}` could not be inserted as a multibody joint",
                     desc.robot.joints[urdf_index].name
                 ),
-            }
-        })
+            })
     };
     let arm: [MultibodyJointHandle; 6] = {
         let v = desc
@@ -202,7 +202,9 @@ pub fn insert_robot(
         .as_ref()
         .map(|(_, m, o)| (*m, *o))
         .unwrap_or((1.0, 0.0));
-    let (_, left_link) = multibodies.get(fingers[0]).ok_or_else(|| missing_multibody(desc))?;
+    let (_, left_link) = multibodies
+        .get(fingers[0])
+        .ok_or_else(|| missing_multibody(desc))?;
     let (mb, right_link) = multibodies
         .get_mut(fingers[1])
         .ok_or_else(|| missing_multibody(desc))?;
@@ -218,23 +220,32 @@ pub fn insert_robot(
     });
 
     // Insertion puts every joint at coordinate 0; move to the start configuration.
-    let mut disp = vec![0.0 as Real; mb.ndofs()];
+    let mut disp = vec![0.0; mb.ndofs()];
     let all: Vec<MultibodyJointHandle> = arm.iter().chain(fingers.iter()).copied().collect();
     for (k, h) in all.iter().enumerate() {
         let (_, link_id) = multibodies.get(*h).ok_or_else(|| missing_multibody(desc))?;
-        let (mb, _) = multibodies.get_mut(*h).ok_or_else(|| missing_multibody(desc))?;
+        let (mb, _) = multibodies
+            .get_mut(*h)
+            .ok_or_else(|| missing_multibody(desc))?;
         let link = mb.link(link_id).ok_or_else(|| missing_multibody(desc))?;
         disp.resize(mb.ndofs(), 0.0);
         disp[link.assembly_id()] = qpos[k] as Real;
     }
-    let (mb, _) = multibodies.get_mut(arm[0]).ok_or_else(|| missing_multibody(desc))?;
+    let (mb, _) = multibodies
+        .get_mut(arm[0])
+        .ok_or_else(|| missing_multibody(desc))?;
     mb.apply_displacements(&disp);
     mb.forward_kinematics(bodies, true);
     mb.update_rigid_bodies(bodies, false);
 
     let mut targets = [0.0; 8];
     targets.copy_from_slice(qpos);
-    robot.set_targets(multibodies, &targets[..6].try_into().unwrap_or([0.0; 6]), &[0.0; 6], qpos[6]);
+    robot.set_targets(
+        multibodies,
+        &targets[..6].try_into().unwrap_or([0.0; 6]),
+        &[0.0; 6],
+        qpos[6],
+    );
     Ok(robot)
 }
 
