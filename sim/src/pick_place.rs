@@ -299,8 +299,7 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
     let dr = rotation_to_euler(&(to.rotation * from.rotation.inverse()));
     let mut a = [dp.x, dp.y, dp.z, dr[0], dr[1], dr[2]];
     // One common scale for the translation keeps the direction; rotation likewise.
-    for (range, idx) in [(0..3usize, 0), (3..6usize, 1)] {
-        let _ = idx;
+    for range in [0..3usize, 3..6usize] {
         let mut s: f64 = 1.0;
         for i in range.clone() {
             let lim = if a[i] >= 0.0 {
@@ -312,8 +311,8 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
                 s = s.min(lim / a[i].abs());
             }
         }
-        for i in range {
-            a[i] *= s;
+        for v in &mut a[range] {
+            *v *= s;
         }
     }
     Action::EeDelta([a[0], a[1], a[2], a[3], a[4], a[5], gripper])

@@ -238,14 +238,8 @@ pub fn insert_robot(
     mb.forward_kinematics(bodies, true);
     mb.update_rigid_bodies(bodies, false);
 
-    let mut targets = [0.0; 8];
-    targets.copy_from_slice(qpos);
-    robot.set_targets(
-        multibodies,
-        &targets[..6].try_into().unwrap_or([0.0; 6]),
-        &[0.0; 6],
-        qpos[6],
-    );
+    let q0: [f64; 6] = std::array::from_fn(|i| qpos[i]);
+    robot.set_targets(multibodies, &q0, &[0.0; 6], qpos[6]);
     Ok(robot)
 }
 
