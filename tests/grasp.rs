@@ -8,28 +8,6 @@ use rayon::prelude::*;
 use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_BASIN_HALF, SINK_RIM};
 use sinkbench_sim::*;
 
-/// Known defects, not passes: round toys held by two flat pads touch them at one point per pad,
-/// and Rapier has no torsional friction to stop them pivoting. These objects are still checked
-/// by every other assertion of their test; only the listed check is reported instead of failed.
-/// Tracked on issue 2: remove an entry as soon as the object passes.
-const KNOWN_DEFECTS: &[(&str, &str)] = &[
-    ("potato", "slipped"),
-    ("eggplant", "not resting in the sink"),
-    ("plushie", "not on the plate"),
-];
-
-fn report(failures: Vec<String>) {
-    let (known, real): (Vec<_>, Vec<_>) = failures.into_iter().partition(|f| {
-        KNOWN_DEFECTS.iter().any(|(id, what)| {
-            f.starts_with(&format!("{id}: ")) && f.contains(what) && f.matches("; ").count() == 0
-        })
-    });
-    for k in &known {
-        eprintln!("known defect (issue 2): {k}");
-    }
-    assert!(real.is_empty(), "failures:\n{}", real.join("\n"));
-}
-
 fn graspable() -> Vec<String> {
     assets()
         .catalog
@@ -84,7 +62,7 @@ fn every_graspable_object_is_lifted_held_and_placed_on_the_plate() {
             }
         })
         .collect();
-    report(failures);
+    assert!(failures.is_empty(), "failures:\n{}", failures.join("\n"));
 }
 
 #[test]
@@ -118,5 +96,5 @@ fn every_graspable_object_is_placed_in_the_sink() {
             }
         })
         .collect();
-    report(failures);
+    assert!(failures.is_empty(), "failures:\n{}", failures.join("\n"));
 }

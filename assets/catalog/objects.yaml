@@ -169,6 +169,7 @@ objects:
     name: the plushie
     mass: 0.03
     friction: 0.8
+    angular_damping: 3.0
     shape: { ellipsoid: { radii: [0.035, 0.022, 0.035] } }
     look: { colour: [0.60, 0.40, 0.25] }
     grasp: { point: [0.0, 0.0, 0.0], width: 0.044 }
@@ -177,6 +178,7 @@ objects:
     name: the large plushie
     mass: 0.2
     friction: 0.8
+    angular_damping: 3.0
     shape: { ellipsoid: { radii: [0.10, 0.08, 0.10] } }
     look: { colour: [0.90, 0.80, 0.60] }
     source: "large plush toy used as a new-scene distractor (rigid approximation)"
@@ -235,6 +237,7 @@ objects:
   - id: corn
     name: the corn
     mass: 0.04
+    angular_damping: 1.0
     shape: { ellipsoid: { radii: [0.06, 0.018, 0.018] } }
     look: { colour: [0.98, 0.85, 0.25] }
     grasp: { point: [0.0, 0.0, 0.0], width: 0.036 }

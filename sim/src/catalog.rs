@@ -41,6 +41,10 @@ pub struct ObjectEntry {
     pub shape: ShapeSpec,
     /// Appearance for the renderer.
     pub look: Look,
+    /// Angular damping (1/s), standing in for rolling resistance and, for plush toys, the
+    /// energy a soft body loses as it deforms; Rapier's rigid bodies have neither.
+    #[serde(default = "default_damping")]
+    pub angular_damping: f64,
     /// Grasp hint, for objects that fit the gripper.
     #[serde(default)]
     pub grasp: Option<GraspHint>,
@@ -51,6 +55,10 @@ pub struct ObjectEntry {
 
 fn default_friction() -> f64 {
     0.5
+}
+
+fn default_damping() -> f64 {
+    0.3
 }
 
 /// A collision shape, sizes in metres.

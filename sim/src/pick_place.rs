@@ -22,8 +22,9 @@ const MIN_EE_HEIGHT_OVER_SUPPORT: f64 = 0.019;
 const MAX_TOP_OVER_EE: f64 = 0.024;
 /// Height above the grasp at which the gripper approaches and retreats (m).
 const APPROACH_HEIGHT: f64 = 0.08;
-/// Height above its resting height at which the object is released (m).
-const RELEASE_DROP: f64 = 0.005;
+/// Height above its resting height at which the object is released (m): low, since a rigid
+/// round toy dropped from higher rolls away.
+const RELEASE_DROP: f64 = 0.002;
 /// Position tolerance for reaching a waypoint (m).
 const REACH_TOLERANCE: f64 = 0.003;
 /// Orientation tolerance for reaching a waypoint (rad).
@@ -187,7 +188,9 @@ impl PickPlace {
                 ])))
             }
             _ => {
-                if self.target.is_none() {
+                // Approach and descent follow the object (a toy may still be rolling); the
+                // other waypoints are fixed when their stage begins.
+                if self.target.is_none() || matches!(self.stage, Stage::Approach | Stage::Descend) {
                     let t = self.waypoint(world, &to_base)?;
                     self.target = Some(t);
                 }
@@ -230,7 +233,13 @@ impl PickPlace {
                     in_base * Vector3::y()
                 };
                 let p = to_base(point_world.coords);
-                let natural = p.y.atan2(p.x);
+                // Keep the yaw chosen when the approach began, so that re-planning each step
+                // never flips the wrist by half a turn.
+                let natural = if self.stage == Stage::Approach && self.steps_in_stage == 1 {
+                    p.y.atan2(p.x)
+                } else {
+                    self.yaw
+                };
                 let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
                 self.yaw = nearest_mod_pi(raw, natural);
                 // The toy's actual extent: one that rolled has its frame origin on its side.
@@ -262,6 +271,12 @@ impl PickPlace {
                 }
                 let [x, y, surface] = self.goal.place;
                 let (x, y) = (x - self.carry_offset.x, y - self.carry_offset.y);
+                // The held toy's current lowest point, not the one at the grasp: it may have
+                // turned in the fingers.
+                let (lo, _) = world.object_aabb(&self.goal.object)?;
+                if self.stage == Stage::Carry {
+                    self.ee_over_bottom = ee_world.z - lo.z;
+                }
                 let release = surface + self.ee_over_bottom + RELEASE_DROP;
                 let z = if self.stage == Stage::Carry {
                     release.max(self.grasp_z + self.goal.lift)

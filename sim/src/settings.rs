@@ -18,8 +18,10 @@ pub struct SimSettings {
     pub solver_iterations: usize,
     /// Internal PGS iterations per solver iteration (default 1).
     pub internal_pgs_iterations: usize,
-    /// Contact spring natural frequency in Hz (default 120; rapier's 30 lets a 5 N grip sink
-    /// 8-16 mm into a 3 cm cube).
+    /// Contact spring natural frequency in Hz (default 60: a 5 N grip compresses about 1.5 mm
+    /// per finger, like a rubber pad, which gives round toys a contact patch instead of a point
+    /// they pivot about; at 120 Hz a held potato turned 30 degrees in 2 s, and rapier's default
+    /// 30 Hz lets the grip sink 8-16 mm into a 3 cm cube).
     pub contact_frequency: f32,
     /// Contact spring damping ratio (default 5).
     pub contact_damping_ratio: f32,
@@ -50,7 +52,7 @@ impl Default for SimSettings {
             control_hz: 5.0,
             solver_iterations: 4,
             internal_pgs_iterations: 1,
-            contact_frequency: 120.0,
+            contact_frequency: 60.0,
             contact_damping_ratio: 5.0,
             contact_recycling: false,
             interpolation_fraction: 0.7,

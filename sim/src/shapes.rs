@@ -37,7 +37,7 @@ pub fn build_parts(
         )],
         ShapeSpec::Ellipsoid { radii } => {
             let mut pts = Vec::new();
-            let (nu, nv) = (16, 10);
+            let (nu, nv) = (32, 16);
             for i in 0..nu {
                 for j in 0..=nv {
                     let u = TAU * i as f64 / nu as f64;

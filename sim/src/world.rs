@@ -141,7 +141,7 @@ impl World {
                     .pose(iso_to_pose(&pose))
                     // Stands in for rolling resistance, which Rapier does not model: without it
                     // round toys (corn, bottles on their side) roll off surfaces forever.
-                    .angular_damping(0.3)
+                    .angular_damping(model.entry.angular_damping as Real)
                     .build(),
             );
             let volume: Real = model
