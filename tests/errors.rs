@@ -115,3 +115,36 @@ fn malformed_catalog_names_file_line_and_field() {
         "{msg}"
     );
 }
+
+#[test]
+fn every_asset_folder_has_a_readme_and_a_licence() {
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&assets().dir).unwrap() {
+        let dir = entry.unwrap().path();
+        if !dir.is_dir() {
+            continue;
+        }
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names.iter().any(|n| n == "README.md"),
+            "{} has no README.md",
+            dir.display()
+        );
+        assert!(
+            names.iter().any(|n| n.starts_with("LICENSE")),
+            "{} has no LICENSE file",
+            dir.display()
+        );
+        let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+        assert!(
+            readme.contains("ource") && readme.contains("icence"),
+            "{} README lacks source or licence",
+            dir.display()
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3, "only {checked} asset folders found");
+}

@@ -38,12 +38,14 @@ objects:
   - id: plate
     name: the plate
     mass: 0.10
-    shape: { mesh: { path: simpler_bridge/models/bridge_plate_objaverse_larger/collision.obj } }
+    # A flat disc rather than the mesh's hull: that hull's top is a shallow dome of ~800
+    # facets on which round toys rock and wander off (the mesh is still what is drawn).
+    shape: { cylinder: { radius: 0.055, height: 0.006 } }
     look:
       colour: [0.92, 0.92, 0.88]
       mesh: simpler_bridge/models/bridge_plate_objaverse_larger/textured.dae
       texture: simpler_bridge/models/bridge_plate_objaverse_larger/plate_texture.png
-    source: "SimplerEnv bridge_plate_objaverse_larger (bbox 0.11 x 0.11 x 0.006)"
+    source: "SimplerEnv bridge_plate_objaverse_larger (bbox 0.11 x 0.11 x 0.006), collision as a disc of that size"
   - id: green_cube
     name: the green block
     mass: 0.027

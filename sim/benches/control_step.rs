@@ -16,7 +16,7 @@ const RING: f64 = 0.30;
 /// Angles of the ring (world frame, about the base): the arc on the robot's left, where the
 /// counter is flat (the sink is in front-right).
 fn ring_angle(i: usize) -> f64 {
-    (-150.0 + 120.0 * i as f64 / 9.0_f64).to_radians()
+    (-130.0 + 120.0 * i as f64 / 9.0_f64).to_radians()
 }
 
 fn scene() -> SceneSpec {
@@ -49,13 +49,34 @@ fn scene() -> SceneSpec {
 /// Top-down end-effector pose over the ring at world angle `a`, fingertips 2 cm above the
 /// counter (base frame: the base is turned a half turn, so world angle a is base angle a - pi).
 fn low_pose(a: f64) -> Action {
+    pose_over_ring(a, 0.02)
+}
+
+/// Top-down pose over the ring at world angle `a`, fingertips `clearance` above the counter.
+fn pose_over_ring(a: f64, clearance: f64) -> Action {
     let b = a - std::f64::consts::PI;
-    let z = COUNTER_HEIGHT - ROBOT_BASE_POSITION[2] + 0.02 + 0.0156;
+    let z = COUNTER_HEIGHT - ROBOT_BASE_POSITION[2] + clearance + 0.0156;
     Action::EePose {
         position: [RING * b.cos(), RING * b.sin(), z],
         rpy: [0.0, std::f64::consts::FRAC_PI_2, b],
         gripper: 1.0,
     }
+}
+
+/// From the start pose (which hangs over the sink) up, across, and down to the ring's start.
+fn go_to_ring(world: &mut World) {
+    world
+        .step(&Action::EeDelta([0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 1.0]))
+        .expect("step");
+    world
+        .step(&Action::EeDelta([0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 1.0]))
+        .expect("step");
+    world
+        .step(&pose_over_ring(ring_angle(0) - 0.2, 0.15))
+        .expect("step");
+    world.settle(0.4).expect("settle");
+    world.step(&low_pose(ring_angle(0) - 0.2)).expect("step");
+    world.settle(0.4).expect("settle");
 }
 
 fn bench(c: &mut Criterion) {
@@ -76,8 +97,7 @@ fn bench(c: &mut Criterion) {
     let fresh = || {
         let mut world = World::build(&assets, &scene(), &settings).expect("world");
         world.settle(1.0).expect("settle");
-        world.step(&low_pose(ring_angle(0) - 0.2)).expect("step");
-        world.settle(0.6).expect("settle");
+        go_to_ring(&mut world);
         world
     };
     g.sample_size(10);

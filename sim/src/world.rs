@@ -273,8 +273,7 @@ impl World {
 
     /// Measured end-effector (`ee_gripper_link`) pose in the robot base frame.
     pub fn ee_pose(&self) -> Isometry3<f64> {
-        let world = pose_to_iso(self.physics.bodies[self.robot.ee_body].position());
-        self.robot.base_pose.inverse() * world
+        self.robot.base_pose.inverse() * self.robot.ee_world_pose(&self.physics.bodies)
     }
 
     /// Measured joint positions: six arm joints, then left and right finger.
@@ -366,7 +365,7 @@ impl World {
 
     /// Centre of the finger pads in the end-effector frame (m): where a grasp closes.
     pub fn pad_centre_in_ee(&self) -> Vector3<f64> {
-        let ee = pose_to_iso(self.physics.bodies[self.robot.ee_body].position());
+        let ee = self.robot.ee_world_pose(&self.physics.bodies);
         let mut c = Vector3::zeros();
         for pad in self.robot.pads {
             let col = &self.physics.colliders[pad];
@@ -448,4 +447,15 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
             f(COUNTER_HEIGHT) + 0.3,
         )),
     ));
+}
+
+impl World {
+    /// Number of collider pairs in active contact: a diagnostic of how contact-rich a step is.
+    pub fn active_contact_pairs(&self) -> usize {
+        self.physics
+            .narrow_phase
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .count()
+    }
 }

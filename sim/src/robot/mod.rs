@@ -2,6 +2,7 @@
 
 pub mod description;
 pub mod kinematics;
+pub mod merge;
 pub mod physics;
 
 pub use description::RobotDescription;

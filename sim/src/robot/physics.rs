@@ -4,13 +4,15 @@
 //! collision meshes), then adjusted where the URDF is not enough for stable grasps: the finger
 //! hulls are replaced by flat box pads (the hull's tapered inner face touches objects at a single
 //! point and lets them pivot), the `<mimic>` the loader ignores becomes a multibody DoF coupling,
-//! and the joint drives get their force limits from the URDF `effort`.
+//! and the joint drives get their force limits from the URDF `effort`. Fixed-joint links are
+//! merged into their parents first (robot/merge.rs).
 
 use nalgebra::Isometry3;
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use super::description::{RobotDescription, EE_LINK};
+use super::merge::merge_fixed_links;
 use crate::error::{Result, SimError};
 use crate::math::iso_to_pose;
 use crate::settings::SimSettings;
@@ -33,9 +35,9 @@ const PAD_INNER_FACE: f32 = 0.011;
 /// Handles of the robot inside a world.
 #[derive(Clone, Debug)]
 pub struct RobotHandles {
-    /// Body of every URDF link, by URDF link index.
+    /// Body of every moving link (fixed-joint links are merged into their parents).
     pub link_bodies: Vec<RigidBodyHandle>,
-    /// URDF link names, parallel to `link_bodies`.
+    /// Link names, parallel to `link_bodies`.
     pub link_names: Vec<String>,
     /// The six arm joints.
     pub arm: [MultibodyJointHandle; 6],
@@ -43,8 +45,10 @@ pub struct RobotHandles {
     pub fingers: [MultibodyJointHandle; 2],
     /// The finger pad colliders (left, right).
     pub pads: [ColliderHandle; 2],
-    /// The end-effector link body.
+    /// The body carrying the end-effector frame (gripper_link once fixed links are merged).
     pub ee_body: RigidBodyHandle,
+    /// Pose of `ee_gripper_link` in that body's frame.
+    pub ee_offset: Isometry3<f64>,
     /// Pose of base_link in the world.
     pub base_pose: Isometry3<f64>,
     /// Per arm joint: (stiffness, damping, max force).
@@ -84,10 +88,11 @@ pub fn insert_robot(
         squeeze_empty_fixed_links: false,
         ..Default::default()
     };
-    let mut urdf = UrdfRobot::from_robot(&desc.robot, options, &desc.mesh_dir);
+    let (robot, merged) = merge_fixed_links(&desc.robot);
+    let mut urdf = UrdfRobot::from_robot(&robot, options, &desc.mesh_dir);
 
     // rapier3d-urdf drops a collider silently when its mesh fails to load.
-    for (link, ul) in desc.robot.links.iter().zip(&urdf.links) {
+    for (link, ul) in robot.links.iter().zip(&urdf.links) {
         if !link.collision.is_empty() && ul.colliders.is_empty() {
             return Err(SimError::Mesh {
                 mesh: format!("collision mesh of link `{}`", link.name).into(),
@@ -97,7 +102,7 @@ pub fn insert_robot(
         }
     }
 
-    let link_index = |name: &str| desc.robot.links.iter().position(|l| l.name == name);
+    let link_index = |name: &str| robot.links.iter().position(|l| l.name == name);
     let finger_links = [
         link_index(&desc.left_finger.child),
         link_index(&desc.right_finger.child),
@@ -138,34 +143,39 @@ pub fn insert_robot(
         multibodies,
         UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
     );
-    let joint_handle = |urdf_index: usize| -> Result<MultibodyJointHandle> {
-        handles.joints[urdf_index]
-            .joint
+    let joint_handle = |name: &str| -> Result<MultibodyJointHandle> {
+        robot
+            .joints
+            .iter()
+            .position(|j| j.name == name)
+            .and_then(|i| handles.joints[i].joint)
             .ok_or_else(|| SimError::Urdf {
                 path: desc.urdf_path.clone(),
-                message: format!(
-                    "joint `{}` could not be inserted as a multibody joint",
-                    desc.robot.joints[urdf_index].name
-                ),
+                message: format!("joint `{name}` could not be inserted as a multibody joint"),
             })
     };
     let arm: [MultibodyJointHandle; 6] = {
         let v = desc
             .arm
             .iter()
-            .map(|j| joint_handle(j.urdf_index))
+            .map(|j| joint_handle(&j.name))
             .collect::<Result<Vec<_>>>()?;
         [v[0], v[1], v[2], v[3], v[4], v[5]]
     };
     let fingers = [
-        joint_handle(desc.left_finger.urdf_index)?,
-        joint_handle(desc.right_finger.urdf_index)?,
+        joint_handle(&desc.left_finger.name)?,
+        joint_handle(&desc.right_finger.name)?,
     ];
     let pads = [
         handles.links[finger_links[0].unwrap_or_default()].colliders[0].handle,
         handles.links[finger_links[1].unwrap_or_default()].colliders[0].handle,
     ];
-    let ee = link_index(EE_LINK).ok_or_else(|| SimError::UrdfMissing {
+    // The end-effector frame link was folded into the gripper: keep its offset there.
+    let (ee_link, ee_offset) = match merged.get(EE_LINK) {
+        Some(m) => (m.into.as_str(), m.offset),
+        None => (EE_LINK, Isometry3::identity()),
+    };
+    let ee = link_index(ee_link).ok_or_else(|| SimError::UrdfMissing {
         path: desc.urdf_path.clone(),
         kind: "link",
         name: EE_LINK.into(),
@@ -185,11 +195,12 @@ pub fn insert_robot(
     );
     let robot = RobotHandles {
         link_bodies: handles.links.iter().map(|l| l.body).collect(),
-        link_names: desc.robot.links.iter().map(|l| l.name.clone()).collect(),
+        link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
         arm,
         fingers,
         pads,
         ee_body: handles.links[ee].body,
+        ee_offset,
         base_pose: *base_pose,
         arm_drive,
         finger_drive,
@@ -251,6 +262,11 @@ fn missing_multibody(desc: &RobotDescription) -> SimError {
 }
 
 impl RobotHandles {
+    /// World pose of `ee_gripper_link`.
+    pub fn ee_world_pose(&self, bodies: &RigidBodySet) -> Isometry3<f64> {
+        crate::math::pose_to_iso(bodies[self.ee_body].position()) * self.ee_offset
+    }
+
     /// Sets the arm drives to `q` with feed-forward velocity `qd`, and the finger drive to `finger`.
     pub fn set_targets(
         &self,
