@@ -148,3 +148,53 @@ fn every_asset_folder_has_a_readme_and_a_licence() {
     }
     assert!(checked >= 3, "only {checked} asset folders found");
 }
+
+#[test]
+fn malformed_robot_mesh_is_an_error_naming_the_link() {
+    // A copy of the robot folder whose base mesh is garbage: the URDF parses, the mesh exists,
+    // and the loader can make nothing of it.
+    let d = scratch("badmesh");
+    let src = assets().dir.join("widowx250s");
+    std::fs::create_dir_all(d.join("meshes_wx250s")).unwrap();
+    std::fs::copy(src.join("wx250s.urdf"), d.join("wx250s.urdf")).unwrap();
+    for e in std::fs::read_dir(src.join("meshes_wx250s")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, d.join("meshes_wx250s").join(p.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(
+        d.join("meshes_wx250s/WXSA-250-M-1-Base.stl"),
+        b"not an stl at all",
+    )
+    .unwrap();
+    let mut bad = assets().clone();
+    bad.robot = RobotDescription::load(&d.join("wx250s.urdf")).unwrap();
+    let e = World::build(&bad, &SceneSpec::default(), &SimSettings::default())
+        .err()
+        .unwrap();
+    let msg = e.to_string();
+    assert!(matches!(e, SimError::Mesh { .. }), "{e:?}");
+    assert!(
+        msg.contains("base_link") && msg.contains("wx250s.urdf"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn malformed_object_mesh_names_the_catalog_and_the_mesh() {
+    let d = scratch("badobj");
+    std::fs::write(d.join("broken.obj"), "v 0 0 0\nv 1 0 0\nf 1 2\n").unwrap();
+    let p = d.join("objects.yaml");
+    std::fs::write(
+        &p,
+        "version: 1\nobjects:\n  - id: broken\n    name: a broken toy\n    mass: 0.1\n    shape: { mesh: { path: broken.obj } }\n    look: { colour: [1, 0, 0] }\n",
+    )
+    .unwrap();
+    let catalog = sinkbench_sim::catalog::Catalog::load(&p, &d).unwrap();
+    let entry = catalog.get("broken").unwrap();
+    let e = sinkbench_sim::shapes::build_parts(&entry.shape, &d, &p).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("broken.obj") && msg.contains("objects.yaml"),
+        "{msg}"
+    );
+}
