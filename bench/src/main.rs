@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod tasks_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -21,6 +22,9 @@ struct Cli {
 enum Command {
     /// Pick an object from the counter and put it on the plate or in the sink, and report.
     SimDemo(demo::DemoArgs),
+    /// Task-suite authoring tools.
+    #[command(subcommand)]
+    Tasks(tasks_cmd::TasksCmd),
 }
 
 fn main() -> Result<()> {
@@ -30,5 +34,6 @@ fn main() -> Result<()> {
         .unwrap_or(Command::SimDemo(demo::DemoArgs::default()))
     {
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
+        Command::Tasks(cmd) => tasks_cmd::run(&cmd),
     }
 }

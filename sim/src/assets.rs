@@ -26,8 +26,11 @@ pub struct ObjectModel {
     pub entry: ObjectEntry,
     /// Convex parts in the normalised object frame (origin at the bottom centre).
     pub parts: Vec<(Pose, SharedShape)>,
-    /// Shift applied to the spec's frame to normalise it (add to spec-frame points).
+    /// Shift applied to the spec's frame to normalise it (add to rotated spec-frame points).
     pub frame_shift: Vector,
+    /// Rotation from the spec's frame to the object frame: the tilt at which the toy comes to
+    /// rest on a flat surface (identity for toys that rest as written).
+    pub rest: Rotation,
     /// Height of the object's bounding box (m).
     pub height: f64,
 }
@@ -41,19 +44,26 @@ pub struct Grasp {
     pub yaw: f64,
     /// Object width between the pads (m).
     pub width: f64,
+    /// Rotation from the shape spec's frame to the object frame (see [`ObjectModel::rest`]).
+    pub rest: nalgebra::UnitQuaternion<f64>,
 }
 
 impl ObjectModel {
     /// The grasp hint in the normalised object frame, for objects that fit the gripper.
     pub fn grasp(&self) -> Option<Grasp> {
-        self.entry.grasp.as_ref().map(|g| Grasp {
-            point: nalgebra::Vector3::new(
-                g.point[0] + self.frame_shift.x as f64,
-                g.point[1] + self.frame_shift.y as f64,
-                g.point[2] + self.frame_shift.z as f64,
-            ),
-            yaw: g.yaw,
-            width: g.width,
+        let rest = crate::math::pose_to_iso(&Pose::from_rotation(self.rest)).rotation;
+        self.entry.grasp.as_ref().map(|g| {
+            let p = rest * nalgebra::Vector3::new(g.point[0], g.point[1], g.point[2]);
+            Grasp {
+                point: p + nalgebra::Vector3::new(
+                    self.frame_shift.x as f64,
+                    self.frame_shift.y as f64,
+                    self.frame_shift.z as f64,
+                ),
+                yaw: g.yaw,
+                width: g.width,
+                rest,
+            }
         })
     }
 }
@@ -97,7 +107,13 @@ impl SimAssets {
         let mut objects = BTreeMap::new();
         for entry in catalog.iter() {
             let mut parts = build_parts(&entry.shape, dir, &catalog.path)?;
-            let frame_shift = normalise_bottom_centre(&mut parts);
+            let first = normalise_bottom_centre(&mut parts);
+            let rest = resting_tilt(&parts, entry.mass);
+            for (p, _) in parts.iter_mut() {
+                *p = Pose::from_rotation(rest) * *p;
+            }
+            // A spec-frame point x lands at rest * (x + first) + second.
+            let frame_shift = rest * first + normalise_bottom_centre(&mut parts);
             let (lo, hi) = crate::shapes::parts_aabb(&parts);
             objects.insert(
                 entry.id.clone(),
@@ -105,6 +121,7 @@ impl SimAssets {
                     entry: entry.clone(),
                     parts,
                     frame_shift,
+                    rest,
                     height: (hi.z - lo.z) as f64,
                 },
             );
@@ -125,5 +142,55 @@ impl SimAssets {
     pub fn object(&self, id: &str) -> Result<&ObjectModel> {
         let entry = self.catalog.get(id)?;
         Ok(&self.objects[&entry.id])
+    }
+}
+
+/// The tilt at which a toy comes to rest when set down on a flat surface as written: dropped
+/// 1 mm onto a plane in a world of its own for 1.5 s. Round toys (the eggplant) roll off the
+/// pose their mesh was authored in; starting them in their resting tilt keeps sampled layouts
+/// still. Yaw is removed: only the tilt is kept.
+fn resting_tilt(parts: &[(Pose, SharedShape)], mass: f64) -> Rotation {
+    let mut w = PhysicsWorld {
+        gravity: Vector::new(0.0, 0.0, -9.81),
+        ..Default::default()
+    };
+    w.integration_parameters.dt = 1.0 / 500.0;
+    w.colliders.insert(
+        ColliderBuilder::cuboid(1.0, 1.0, 0.05)
+            .translation(Vector::new(0.0, 0.0, -0.05))
+            .friction(0.5)
+            .build(),
+    );
+    let body = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.0, 0.0, 0.001))
+            .angular_damping(0.3)
+            .build(),
+    );
+    let volume: Real = parts
+        .iter()
+        .map(|(_, s)| s.mass_properties(1.0).mass())
+        .sum();
+    for (p, s) in parts {
+        let c = ColliderBuilder::new(s.clone())
+            .position(*p)
+            .density(mass as Real / volume.max(1e-9))
+            .friction(0.5)
+            .build();
+        w.colliders.insert_with_parent(c, body, &mut w.bodies);
+    }
+    for _ in 0..750 {
+        w.step();
+    }
+    let r = w.bodies[body].position().rotation;
+    let (_, _, yaw) = crate::math::pose_to_iso(&Pose::from_rotation(r))
+        .rotation
+        .euler_angles();
+    let tilt = Rotation::from_axis_angle(Vector::Z, -yaw as Real) * r;
+    // Toys that stay as written keep the identity exactly.
+    if tilt.angle_between(Rotation::IDENTITY) < 2f32.to_radians() {
+        Rotation::IDENTITY
+    } else {
+        tilt.normalize()
     }
 }

@@ -225,6 +225,7 @@ impl PickPlace {
                 // still closed across; for an object standing on end, its y axis projected.
                 let in_base = world.base_pose().rotation.inverse()
                     * obj.rotation
+                    * self.grasp.rest
                     * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw);
                 let long = in_base * Vector3::x();
                 let dir = if long.xy().norm() > 0.3 {

@@ -1,0 +1,199 @@
+//! Reading suite files: YAML to [`SuiteFile`]s, following `include`, with errors that give the
+//! file, line, column and field, and a "did you mean" hint for misspelt fields and values.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{did_you_mean, Location, TaskError};
+use crate::spec::{Defaults, SuiteFile, TaskSpec};
+
+/// A task as read, with the defaults of its file applied and where it came from.
+#[derive(Clone, Debug)]
+pub struct LoadedTask {
+    /// The suite it belongs to.
+    pub suite: String,
+    /// The task with the file's defaults filled in.
+    pub spec: TaskSpec,
+    /// The file it was written in.
+    pub path: PathBuf,
+    /// That file's text, for locating later errors.
+    pub text: std::sync::Arc<String>,
+}
+
+/// Parses one suite file and those it includes; tasks come out in file order, includes first.
+pub fn load_suite(path: &Path) -> Result<Vec<LoadedTask>, TaskError> {
+    let mut out = Vec::new();
+    load_into(path, &Defaults::default(), &mut Vec::new(), &mut out)?;
+    Ok(out)
+}
+
+/// All `*.yaml` suite files under a folder, or the file itself, sorted by path.
+pub fn suite_files(path: &Path) -> Result<Vec<PathBuf>, TaskError> {
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let rd = std::fs::read_dir(path).map_err(|source| TaskError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "yaml" || e == "yml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+fn load_into(
+    path: &Path,
+    inherited: &Defaults,
+    stack: &mut Vec<PathBuf>,
+    out: &mut Vec<LoadedTask>,
+) -> Result<(), TaskError> {
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if stack.contains(&canonical) {
+        return Err(TaskError::Parse {
+            at: Location {
+                path: path.to_path_buf(),
+                line: None,
+                column: None,
+            },
+            message: "include cycle".into(),
+            hint: Some(format!(
+                "{} includes itself through {}",
+                path.display(),
+                stack
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" -> ")
+            )),
+        });
+    }
+    let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let file: SuiteFile = parse(&text, path)?;
+    let defaults = merge_defaults(inherited, &file.defaults);
+    stack.push(canonical);
+    for inc in &file.include {
+        let inc_path = path.parent().unwrap_or(Path::new(".")).join(inc);
+        if !inc_path.is_file() {
+            return Err(TaskError::Parse {
+                at: locate(&text, path, &[], inc),
+                message: format!("include `{inc}` not found"),
+                hint: Some(format!("paths are relative to {}", path.display())),
+            });
+        }
+        load_into(&inc_path, &defaults, stack, out)?;
+    }
+    stack.pop();
+    let text = std::sync::Arc::new(text);
+    for mut t in file.tasks {
+        apply_defaults(&mut t, &defaults);
+        out.push(LoadedTask {
+            suite: file.suite.clone(),
+            spec: t,
+            path: path.to_path_buf(),
+            text: text.clone(),
+        });
+    }
+    Ok(())
+}
+
+fn merge_defaults(base: &Defaults, own: &Defaults) -> Defaults {
+    Defaults {
+        axis: own.axis.or(base.axis),
+        split: own.split.or(base.split),
+        max_steps: own.max_steps.or(base.max_steps),
+        judge: own.judge.or(base.judge),
+        min_separation: own.min_separation.or(base.min_separation),
+        scene: own.scene.clone().or_else(|| base.scene.clone()),
+    }
+}
+
+fn apply_defaults(t: &mut TaskSpec, d: &Defaults) {
+    t.axis = t.axis.or(d.axis);
+    t.split = t.split.or(d.split);
+    t.max_steps = t.max_steps.or(d.max_steps);
+    t.judge = t.judge.or(d.judge);
+    t.min_separation = t.min_separation.or(d.min_separation);
+    if t.scene.is_none() {
+        t.scene = d.scene.clone();
+    }
+}
+
+/// Parses YAML text into `T`, turning serde errors into located ones with hints.
+pub fn parse<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, TaskError> {
+    serde_yaml::from_str(text).map_err(|e| {
+        let loc = e.location();
+        let message = e.to_string();
+        // serde_yaml appends " at line L column C"; the location already says it.
+        let message = match message.rfind(" at line ") {
+            Some(i) => message[..i].to_string(),
+            None => message,
+        };
+        TaskError::Parse {
+            at: Location {
+                path: path.to_path_buf(),
+                line: loc.as_ref().map(|l| l.line()),
+                column: loc.as_ref().map(|l| l.column()),
+            },
+            hint: hint_for(&message),
+            message,
+        }
+    })
+}
+
+/// "unknown field `objets`, expected one of `id`, `objects`" -> "did you mean `objects`?".
+fn hint_for(message: &str) -> Option<String> {
+    for kind in ["unknown field `", "unknown variant `"] {
+        if let Some(i) = message.find(kind) {
+            let rest = &message[i + kind.len()..];
+            let word = rest.split('`').next()?;
+            let expected: Vec<&str> = rest
+                .split("expected ")
+                .nth(1)?
+                .split('`')
+                .skip(1)
+                .step_by(2)
+                .collect();
+            return did_you_mean(word, expected.iter().copied())
+                .or_else(|| Some(format!("expected one of: {}", expected.join(", "))));
+        }
+    }
+    if message.contains("data did not match any variant of untagged enum Placement") {
+        return Some(
+            "`at` is a region name or a map with one of `region`, `rect`, `on` (and `yaw`)".into(),
+        );
+    }
+    if message.contains("untagged enum ScoringSpec") {
+        return Some("`scoring` is a template name or a map with `stages`".into());
+    }
+    None
+}
+
+/// Best-effort location of `needle` inside the task whose id appears in `anchors` order.
+pub fn locate(text: &str, path: &Path, anchors: &[&str], needle: &str) -> Location {
+    let mut offset = 0;
+    for a in anchors {
+        if let Some(i) = text[offset..].find(a) {
+            offset += i;
+        }
+    }
+    let found = text[offset..].find(needle).map(|i| offset + i);
+    let (line, column) = match found {
+        Some(i) => {
+            let before = &text[..i];
+            let line = before.matches('\n').count() + 1;
+            let column = i - before.rfind('\n').map(|j| j + 1).unwrap_or(0) + 1;
+            (Some(line), Some(column))
+        }
+        None => (None, None),
+    };
+    Location {
+        path: path.to_path_buf(),
+        line,
+        column,
+    }
+}

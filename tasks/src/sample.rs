@@ -1,0 +1,355 @@
+//! Turning a task and a trial seed into an episode: a scene the simulator can build, plus the
+//! appearance the renderer will draw.
+//!
+//! Trial seeds are a stable hash of (run seed, task id, task version, trial index), so a trial
+//! has the same layout on every machine and thread count. Placements are rejection-sampled: an
+//! object is redrawn while it overlaps another (parry3d distance queries, with the task's
+//! minimum separation), touches a fixture, leaves its region, or, for objects the robot must
+//! pick, has a grasp the arm cannot reach. A placement that never succeeds is an error naming
+//! the constraint that rejected it most.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::parry::query;
+use rapier3d::prelude::{Pose, SharedShape, Vector};
+use sinkbench_sim::math::iso_to_pose;
+use sinkbench_sim::pick_place::top_down;
+use sinkbench_sim::scene::*;
+use sinkbench_sim::{PlacedObject, SceneSpec, SimAssets};
+
+use crate::error::TaskError;
+use crate::regions::{region, DISTRACTOR_SETS};
+use crate::resolve::{StartPlace, Task, TaskObject};
+use crate::spec::Role;
+
+/// Samples tried per object before the placement is declared infeasible.
+pub const MAX_ATTEMPTS: usize = 300;
+
+/// What the renderer varies per trial (new-scene axis).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Appearance {
+    /// Counter colour, sRGB 0..1.
+    pub counter_colour: [f64; 3],
+    /// Back-wall colour.
+    pub wall_colour: [f64; 3],
+    /// Light intensity (1 = default).
+    pub light_intensity: f64,
+    /// Light azimuth (degrees).
+    pub light_azimuth: f64,
+}
+
+impl Default for Appearance {
+    fn default() -> Self {
+        Self {
+            counter_colour: [0.76, 0.60, 0.42],
+            wall_colour: [0.85, 0.85, 0.82],
+            light_intensity: 1.0,
+            light_azimuth: 30.0,
+        }
+    }
+}
+
+/// One trial of a task, ready to simulate.
+#[derive(Clone, Debug)]
+pub struct Episode {
+    /// Task id.
+    pub task: String,
+    /// Task version.
+    pub version: u32,
+    /// Trial index.
+    pub trial: u32,
+    /// The trial's seed.
+    pub seed: u64,
+    /// Instruction (the task's, or a paraphrase when asked for).
+    pub instruction: String,
+    /// What to build.
+    pub scene: SceneSpec,
+    /// What to draw.
+    pub appearance: Appearance,
+}
+
+/// FNV-1a, 64 bit: a hash whose value is fixed by its definition, unlike std's.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The seed of trial `trial` of a task in a run.
+pub fn trial_seed(run_seed: u64, task_id: &str, version: u32, trial: u32) -> u64 {
+    fnv1a(format!("sinkbench/{run_seed}/{task_id}/{version}/{trial}").as_bytes())
+}
+
+/// Samples trial `trial` of `task` in a run seeded with `run_seed`.
+pub fn sample_episode(
+    task: &Task,
+    assets: &SimAssets,
+    run_seed: u64,
+    trial: u32,
+) -> Result<Episode, TaskError> {
+    let seed = trial_seed(run_seed, &task.id, task.version, trial);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let fixtures = fixture_shapes(assets);
+    let mut placed: Vec<(TaskObject, Isometry3<f64>, SharedShape)> = Vec::new();
+    for o in &task.objects {
+        let (pose, shape) = place_one(task, assets, o, &placed, &fixtures, &mut rng)?;
+        placed.push((o.clone(), pose, shape));
+    }
+
+    // Scene variations: distractors, colours, light.
+    let v = &task.variation;
+    if !v.distractors.is_empty() {
+        let set_name = &v.distractors[rng.random_range(0..v.distractors.len())];
+        let (_, ids, region_name) = DISTRACTOR_SETS
+            .iter()
+            .find(|(n, _, _)| n == set_name)
+            .copied()
+            .unwrap_or(("", &[], "counter"));
+        let [lo, hi] = v.distractor_count.unwrap_or([1, ids.len() as u32]);
+        let n = rng.random_range(lo..=hi.min(ids.len() as u32)) as usize;
+        let mut pool: Vec<&str> = ids.to_vec();
+        for k in 0..n {
+            let id = pool.remove(rng.random_range(0..pool.len()));
+            let d = TaskObject {
+                name: format!("distractor_{k}_{id}"),
+                id: id.to_string(),
+                role: Role::Distractor,
+                place: StartPlace::Region(region_name.to_string()),
+                yaw: [-std::f64::consts::PI, std::f64::consts::PI],
+            };
+            let (pose, shape) = place_one(task, assets, &d, &placed, &fixtures, &mut rng)?;
+            placed.push((d, pose, shape));
+        }
+    }
+    let pick = |list: &Vec<[f64; 3]>, rng: &mut ChaCha8Rng, default: [f64; 3]| {
+        if list.is_empty() {
+            default
+        } else {
+            list[rng.random_range(0..list.len())]
+        }
+    };
+    let base = Appearance::default();
+    let appearance = Appearance {
+        counter_colour: pick(&v.counter_colours, &mut rng, base.counter_colour),
+        wall_colour: pick(&v.wall_colours, &mut rng, base.wall_colour),
+        light_intensity: v
+            .light_intensity
+            .map(|[a, b]| rng.random_range(a..=b))
+            .unwrap_or(base.light_intensity),
+        light_azimuth: v
+            .light_azimuth
+            .map(|[a, b]| rng.random_range(a..=b))
+            .unwrap_or(base.light_azimuth),
+    };
+
+    let objects = placed
+        .iter()
+        .map(|(o, pose, _)| {
+            let t = pose.translation.vector;
+            let (_, _, yaw) = pose.rotation.euler_angles();
+            PlacedObject {
+                name: o.name.clone(),
+                id: o.id.clone(),
+                position: [t.x, t.y, t.z],
+                rpy: [0.0, 0.0, yaw],
+            }
+        })
+        .collect();
+    Ok(Episode {
+        task: task.id.clone(),
+        version: task.version,
+        trial,
+        seed,
+        instruction: task.instruction.clone(),
+        scene: SceneSpec::with_objects(objects),
+        appearance,
+    })
+}
+
+/// Fixture shapes that objects must not start inside: the sink and the stove.
+fn fixture_shapes(assets: &SimAssets) -> Vec<(Pose, SharedShape)> {
+    let f = |x: f64| x as f32;
+    let sink = Pose::from_translation(Vector::new(
+        f(SINK_POSITION[0]),
+        f(SINK_POSITION[1]),
+        f(SINK_POSITION[2]),
+    ));
+    let mut out: Vec<(Pose, SharedShape)> = assets
+        .sink
+        .iter()
+        .map(|(p, s)| (sink * *p, s.clone()))
+        .collect();
+    out.push((
+        Pose::from_translation(Vector::new(
+            f(STOVE_POSITION[0]),
+            f(STOVE_POSITION[1]),
+            f(STOVE_POSITION[2] + STOVE_SIZE[2] / 2.0),
+        )),
+        SharedShape::cuboid(
+            f(STOVE_SIZE[0] / 2.0),
+            f(STOVE_SIZE[1] / 2.0),
+            f(STOVE_SIZE[2] / 2.0),
+        ),
+    ));
+    out
+}
+
+fn place_one(
+    task: &Task,
+    assets: &SimAssets,
+    o: &TaskObject,
+    placed: &[(TaskObject, Isometry3<f64>, SharedShape)],
+    fixtures: &[(Pose, SharedShape)],
+    rng: &mut ChaCha8Rng,
+) -> Result<(Isometry3<f64>, SharedShape), TaskError> {
+    let model = assets.object(&o.id)?;
+    let shape = SharedShape::compound(model.parts.clone());
+    let mut rejections: BTreeMap<String, usize> = BTreeMap::new();
+    for _ in 0..MAX_ATTEMPTS {
+        let yaw = rng.random_range(o.yaw[0]..=o.yaw[1]);
+        let (x, y, z, base) = match &o.place {
+            StartPlace::Region(name) => {
+                let r = region(name).ok_or_else(|| TaskError::Infeasible {
+                    task: task.id.clone(),
+                    object: o.name.clone(),
+                    attempts: 0,
+                    constraint: format!("unknown region `{name}`"),
+                })?;
+                let (lo, hi) = r.bounds();
+                let p = [
+                    rng.random_range(lo[0]..=hi[0]),
+                    rng.random_range(lo[1]..=hi[1]),
+                ];
+                if !r.contains(p) {
+                    *rejections
+                        .entry(format!("outside region `{name}`"))
+                        .or_default() += 1;
+                    continue;
+                }
+                (p[0], p[1], r.surface, None)
+            }
+            StartPlace::Rect([x0, y0, x1, y1]) => (
+                rng.random_range(*x0..=*x1),
+                rng.random_range(*y0..=*y1),
+                COUNTER_HEIGHT,
+                None,
+            ),
+            StartPlace::On(base) => {
+                let (_, bpose, _) =
+                    placed
+                        .iter()
+                        .find(|(b, _, _)| &b.name == base)
+                        .ok_or_else(|| TaskError::Infeasible {
+                            task: task.id.clone(),
+                            object: o.name.clone(),
+                            attempts: 0,
+                            constraint: format!("`{base}` is not placed"),
+                        })?;
+                let bmodel = assets.object(
+                    &placed
+                        .iter()
+                        .find(|(b, _, _)| &b.name == base)
+                        .map(|(b, _, _)| b.id.clone())
+                        .unwrap_or_default(),
+                )?;
+                let (blo, bhi) = sinkbench_sim::shapes::parts_aabb(&bmodel.parts);
+                let spread = 0.25 * ((bhi.x - blo.x).min(bhi.y - blo.y) as f64);
+                let bt = bpose.translation.vector;
+                (
+                    bt.x + rng.random_range(-spread..=spread),
+                    bt.y + rng.random_range(-spread..=spread),
+                    bt.z + bmodel.height + 0.001,
+                    Some(base.clone()),
+                )
+            }
+        };
+        let pose = Isometry3::from_parts(
+            Translation3::new(x, y, z + 0.0005),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+        );
+        let gp = iso_to_pose(&pose);
+        // Other objects (not the one it stands on).
+        let clash = placed.iter().find(|(p, ppose, pshape)| {
+            if base.as_deref() == Some(p.name.as_str()) {
+                return false;
+            }
+            let d = query::distance(&iso_to_pose(ppose), pshape.as_ref(), &gp, shape.as_ref())
+                .map(|d| d.distance)
+                .unwrap_or(0.0);
+            (d as f64) < task.min_separation
+        });
+        if let Some((p, _, _)) = clash {
+            *rejections
+                .entry(format!(
+                    "closer than {} m to `{}`",
+                    task.min_separation, p.name
+                ))
+                .or_default() += 1;
+            continue;
+        }
+        // Regions in the sink or on the stove rest on those fixtures by design.
+        if base.is_none() && (z - COUNTER_HEIGHT).abs() < 1e-9 {
+            let hit = fixtures.iter().any(|(fp, fs)| {
+                query::distance(fp, fs.as_ref(), &gp, shape.as_ref())
+                    .map(|d| d.distance)
+                    .unwrap_or(0.0)
+                    < 0.003
+            });
+            if hit {
+                *rejections
+                    .entry("touches the sink or the stove".into())
+                    .or_default() += 1;
+                continue;
+            }
+        }
+        if o.role == Role::Source {
+            if let Some(g) = model.grasp() {
+                let point = pose * nalgebra::Point3::from(g.point);
+                if !reachable(assets, point.coords) {
+                    *rejections
+                        .entry("its grasp is out of the arm's reach".into())
+                        .or_default() += 1;
+                    continue;
+                }
+            }
+        }
+        return Ok((pose, shape));
+    }
+    let constraint = rejections
+        .into_iter()
+        .max_by_key(|(_, n)| *n)
+        .map(|(c, n)| format!("{c} ({n} of {MAX_ATTEMPTS} samples)"))
+        .unwrap_or_else(|| "no sample".into());
+    Err(TaskError::Infeasible {
+        task: task.id.clone(),
+        object: o.name.clone(),
+        attempts: MAX_ATTEMPTS,
+        constraint,
+    })
+}
+
+/// Whether a top-down grasp at `point` (world) and 8 cm above it are reachable.
+pub fn reachable(assets: &SimAssets, point: Vector3<f64>) -> bool {
+    let base = Isometry3::from_parts(
+        Translation3::new(
+            ROBOT_BASE_POSITION[0],
+            ROBOT_BASE_POSITION[1],
+            ROBOT_BASE_POSITION[2],
+        ),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ROBOT_BASE_YAW),
+    );
+    let q0: [f64; 6] = std::array::from_fn(|i| SINK_INIT_QPOS[i]);
+    [0.0, 0.08].iter().all(|dz| {
+        let p = base
+            .inverse_transform_point(&(point + Vector3::new(0.0, 0.0, 0.004 + dz)).into())
+            .coords;
+        let target = top_down(p, p.y.atan2(p.x));
+        assets
+            .kinematics
+            .solve_ik(&target, &q0, &Default::default())
+            .converged
+    })
+}
