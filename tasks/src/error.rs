@@ -65,8 +65,10 @@ pub enum TaskError {
         hint: Option<String>,
     },
     /// No layout satisfies the placement constraints.
-    #[error("task `{task}`: cannot place `{object}` after {attempts} tries: {constraint}")]
+    #[error("{}: task `{task}`: cannot place `{object}` after {attempts} tries: {constraint}", path.display())]
     Infeasible {
+        /// The task's file.
+        path: PathBuf,
         /// The task id.
         task: String,
         /// The object that could not be placed.

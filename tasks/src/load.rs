@@ -20,9 +20,11 @@ pub struct LoadedTask {
 }
 
 /// Parses one suite file and those it includes; tasks come out in file order, includes first.
+/// An included file is a base: its defaults apply to the including file's tasks unless that
+/// file overrides them, and its tasks keep their own file's defaults.
 pub fn load_suite(path: &Path) -> Result<Vec<LoadedTask>, TaskError> {
     let mut out = Vec::new();
-    load_into(path, &Defaults::default(), &mut Vec::new(), &mut out)?;
+    load_into(path, &mut Vec::new(), &mut out)?;
     Ok(out)
 }
 
@@ -43,12 +45,13 @@ pub fn suite_files(path: &Path) -> Result<Vec<PathBuf>, TaskError> {
     Ok(files)
 }
 
+/// Loads `path` (its includes first) into `out`; returns the file's effective defaults: those
+/// of its includes, in order, overridden by its own.
 fn load_into(
     path: &Path,
-    inherited: &Defaults,
     stack: &mut Vec<PathBuf>,
     out: &mut Vec<LoadedTask>,
-) -> Result<(), TaskError> {
+) -> Result<Defaults, TaskError> {
     let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
     if stack.contains(&canonical) {
         return Err(TaskError::Parse {
@@ -74,7 +77,7 @@ fn load_into(
         source,
     })?;
     let file: SuiteFile = parse(&text, path)?;
-    let defaults = merge_defaults(inherited, &file.defaults);
+    let mut base = Defaults::default();
     stack.push(canonical);
     for inc in &file.include {
         let inc_path = path.parent().unwrap_or(Path::new(".")).join(inc);
@@ -85,9 +88,11 @@ fn load_into(
                 hint: Some(format!("paths are relative to {}", path.display())),
             });
         }
-        load_into(&inc_path, &defaults, stack, out)?;
+        let included = load_into(&inc_path, stack, out)?;
+        base = merge_defaults(&base, &included);
     }
     stack.pop();
+    let defaults = merge_defaults(&base, &file.defaults);
     let text = std::sync::Arc::new(text);
     for mut t in file.tasks {
         apply_defaults(&mut t, &defaults);
@@ -98,7 +103,7 @@ fn load_into(
             text: text.clone(),
         });
     }
-    Ok(())
+    Ok(defaults)
 }
 
 fn merge_defaults(base: &Defaults, own: &Defaults) -> Defaults {
@@ -127,22 +132,70 @@ fn apply_defaults(t: &mut TaskSpec, d: &Defaults) {
 pub fn parse<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, TaskError> {
     serde_yaml::from_str(text).map_err(|e| {
         let loc = e.location();
-        let message = e.to_string();
-        // serde_yaml appends " at line L column C"; the location already says it.
-        let message = match message.rfind(" at line ") {
-            Some(i) => message[..i].to_string(),
-            None => message,
+        // serde_yaml writes " at line L column C" into its messages; the location says it.
+        let message = strip_positions(&e.to_string());
+        let mut at = Location {
+            path: path.to_path_buf(),
+            line: loc.as_ref().map(|l| l.line()),
+            column: loc.as_ref().map(|l| l.column()),
         };
+        // Errors inside a value that was read whole (scoring, placements) point at its start;
+        // point at the unknown word itself when it can be found after that.
+        if let (Some(l), Some(word)) = (loc.as_ref(), unknown_word(&message)) {
+            if let Some(i) = text
+                .get(l.index()..)
+                .and_then(|t| t.find(&format!("{word}:")))
+            {
+                let refined = offset_location(text, path, l.index() + i);
+                if refined.line != at.line || refined.column != at.column {
+                    at = refined;
+                }
+            }
+        }
         TaskError::Parse {
-            at: Location {
-                path: path.to_path_buf(),
-                line: loc.as_ref().map(|l| l.line()),
-                column: loc.as_ref().map(|l| l.column()),
-            },
+            at,
             hint: hint_for(&message),
             message,
         }
     })
+}
+
+/// The word of "unknown field `x`" or "unknown variant `x`".
+fn unknown_word(message: &str) -> Option<&str> {
+    ["unknown field `", "unknown variant `"]
+        .iter()
+        .find_map(|k| {
+            let i = message.find(k)?;
+            message[i + k.len()..].split('`').next()
+        })
+}
+
+/// The location of a byte offset.
+fn offset_location(text: &str, path: &Path, i: usize) -> Location {
+    let before = &text[..i];
+    Location {
+        path: path.to_path_buf(),
+        line: Some(before.matches('\n').count() + 1),
+        column: Some(i - before.rfind('\n').map(|j| j + 1).unwrap_or(0) + 1),
+    }
+}
+
+/// Removes every " at line L column C" from a message.
+fn strip_positions(message: &str) -> String {
+    let mut out = String::new();
+    let mut rest = message;
+    while let Some(i) = rest.find(" at line ") {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i + " at line ".len()..];
+        let skip = tail
+            .char_indices()
+            .find(|(_, c)| !(c.is_ascii_digit() || *c == ' ' || "column".contains(*c)))
+            .map(|(j, _)| j)
+            .unwrap_or(tail.len());
+        rest = &tail[skip..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// "unknown field `objets`, expected one of `id`, `objects`" -> "did you mean `objects`?".

@@ -213,6 +213,7 @@ fn place_one(
         let (x, y, z, base) = match &o.place {
             StartPlace::Region(name) => {
                 let r = region(name).ok_or_else(|| TaskError::Infeasible {
+                    path: task.path.clone(),
                     task: task.id.clone(),
                     object: o.name.clone(),
                     attempts: 0,
@@ -243,6 +244,7 @@ fn place_one(
                         .iter()
                         .find(|(b, _, _)| &b.name == base)
                         .ok_or_else(|| TaskError::Infeasible {
+                            path: task.path.clone(),
                             task: task.id.clone(),
                             object: o.name.clone(),
                             attempts: 0,
@@ -324,6 +326,7 @@ fn place_one(
         .map(|(c, n)| format!("{c} ({n} of {MAX_ATTEMPTS} samples)"))
         .unwrap_or_else(|| "no sample".into());
     Err(TaskError::Infeasible {
+        path: task.path.clone(),
         task: task.id.clone(),
         object: o.name.clone(),
         attempts: MAX_ATTEMPTS,

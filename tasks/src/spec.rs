@@ -172,7 +172,7 @@ pub struct ObjectSpec {
 }
 
 /// Where an object starts.
-#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum Placement {
     /// A named region, any yaw.
@@ -200,7 +200,7 @@ pub struct PlacementSpec {
 }
 
 /// Scoring: a named template or explicit stages.
-#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum ScoringSpec {
     /// `pick_and_place`, `pick`, `pick_or_slip`, `place_in`, `place_next_to`.
@@ -335,4 +335,31 @@ pub struct Reference {
     pub trials: u32,
     /// Successes (with 0.5 partial credit) per policy.
     pub scores: BTreeMap<String, f64>,
+}
+
+// A string or a map, decided by hand rather than by `#[serde(untagged)]`, so that an error
+// inside the map (a misspelt predicate or field) is reported as itself, not as "data did not
+// match any variant".
+impl<'de> Deserialize<'de> for Placement {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match serde_yaml::Value::deserialize(d)? {
+            serde_yaml::Value::String(s) => Ok(Placement::Region(s)),
+            v => PlacementSpec::deserialize(v)
+                .map(Placement::Detailed)
+                .map_err(|e| D::Error::custom(format!("at: {e}"))),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ScoringSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match serde_yaml::Value::deserialize(d)? {
+            serde_yaml::Value::String(s) => Ok(ScoringSpec::Template(s)),
+            v => StagesSpec::deserialize(v)
+                .map(ScoringSpec::Stages)
+                .map_err(|e| D::Error::custom(format!("scoring: {e}"))),
+        }
+    }
 }
