@@ -90,7 +90,11 @@ fn includes_and_defaults_apply() {
     let ids: Vec<&str> = tasks.iter().map(|t| t.id.as_str()).collect();
     assert_eq!(
         ids,
-        ["fixture_cube_on_plate", "fixture_pick_cube"],
+        [
+            "fixture_cube_on_plate",
+            "fixture_pick_cube",
+            "fixture_pick_cube_polygon"
+        ],
         "included tasks come first"
     );
     // The included file's own defaults hold for its task; the including file's override its own.
@@ -115,3 +119,26 @@ impl YawDeg for sinkbench_tasks::Task {
         [y[0].to_degrees().round(), y[1].to_degrees().round()]
     }
 }
+
+#[test]
+fn polygon_placements_stay_inside_their_polygon() {
+    let tasks = load_tasks(&fixture("ok_include.yaml"), assets()).unwrap();
+    let t = tasks
+        .iter()
+        .find(|t| t.id == "fixture_pick_cube_polygon")
+        .unwrap();
+    let tri = sinkbench_tasks::regions::Region {
+        name: "tri",
+        polygon: vec![[-0.02, -0.20], [0.10, -0.20], [0.04, -0.10]],
+        surface: 0.88,
+    };
+    for trial in 0..10 {
+        let ep = sample_episode(t, assets(), 0, trial).unwrap();
+        let p = ep.scene.objects[0].position;
+        assert!(
+            tri.contains([p[0], p[1]]),
+            "trial {trial} at {p:?} is outside the triangle"
+        );
+    }
+}
+snapshot_error!(clockwise_polygon_is_rejected, "bad_polygon.yaml");

@@ -18,6 +18,8 @@ pub enum StartPlace {
     Region(String),
     /// In a counter rectangle [x0, y0, x1, y1].
     Rect([f64; 4]),
+    /// In a convex counter polygon (counter-clockwise corners).
+    Polygon(Vec<[f64; 2]>),
     /// On top of another object of the task.
     On(String),
 }
@@ -164,19 +166,40 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
         let (place, yaw) = match &o.at {
             Placement::Region(r) => (StartPlace::Region(r.clone()), None),
             Placement::Detailed(d) => {
-                let given = [d.region.is_some(), d.rect.is_some(), d.on.is_some()]
-                    .iter()
-                    .filter(|b| **b)
-                    .count();
+                let given = [
+                    d.region.is_some(),
+                    d.rect.is_some(),
+                    d.polygon.is_some(),
+                    d.on.is_some(),
+                ]
+                .iter()
+                .filter(|b| **b)
+                .count();
                 if given != 1 {
                     return Err(bad(
                         &format!("{field}.at"),
                         name,
-                        format!("gives {given} of `region`, `rect`, `on`; exactly one is needed"),
+                        format!("gives {given} of `region`, `rect`, `polygon`, `on`; exactly one is needed"),
                         None,
                     ));
                 }
-                let place = if let Some(r) = &d.region {
+                let place = if let Some(poly) = &d.polygon {
+                    if !convex_ccw(poly) {
+                        return Err(bad(
+                            &format!("{field}.at.polygon"),
+                            "polygon",
+                            format!(
+                                "{} corners do not make a convex, counter-clockwise polygon",
+                                poly.len()
+                            ),
+                            Some(
+                                "list at least 3 corners [x, y] counter-clockwise, seen from above"
+                                    .into(),
+                            ),
+                        ));
+                    }
+                    StartPlace::Polygon(poly.clone())
+                } else if let Some(r) = &d.region {
                     StartPlace::Region(r.clone())
                 } else if let Some(r) = d.rect {
                     if !(r[2] > r[0] && r[3] > r[1]) || r.iter().any(|v| !v.is_finite()) {
@@ -555,4 +578,15 @@ fn order_by_support(objects: Vec<TaskObject>) -> Result<Vec<TaskObject>, String>
         }
     }
     Ok(out)
+}
+
+/// Whether corners form a convex polygon in counter-clockwise order with non-zero area.
+fn convex_ccw(p: &[[f64; 2]]) -> bool {
+    let n = p.len();
+    n >= 3
+        && p.iter().flatten().all(|v| v.is_finite())
+        && (0..n).all(|i| {
+            let (a, b, c) = (p[i], p[(i + 1) % n], p[(i + 2) % n]);
+            (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]) > 0.0
+        })
 }

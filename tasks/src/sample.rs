@@ -238,6 +238,23 @@ fn place_one(
                 COUNTER_HEIGHT,
                 None,
             ),
+            StartPlace::Polygon(corners) => {
+                let r = crate::regions::Region {
+                    name: "polygon",
+                    polygon: corners.clone(),
+                    surface: COUNTER_HEIGHT,
+                };
+                let (lo, hi) = r.bounds();
+                let p = [
+                    rng.random_range(lo[0]..=hi[0]),
+                    rng.random_range(lo[1]..=hi[1]),
+                ];
+                if !r.contains(p) {
+                    *rejections.entry("outside its polygon".into()).or_default() += 1;
+                    continue;
+                }
+                (p[0], p[1], COUNTER_HEIGHT, None)
+            }
             StartPlace::On(base) => {
                 let (_, bpose, _) =
                     placed

@@ -181,7 +181,7 @@ pub enum Placement {
     Detailed(PlacementSpec),
 }
 
-/// A detailed placement: one of `region`, `rect` or `on`.
+/// A detailed placement: one of `region`, `rect`, `polygon` or `on`.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlacementSpec {
@@ -191,6 +191,9 @@ pub struct PlacementSpec {
     /// A rectangle on the counter, world frame: [x0, y0, x1, y1] (m).
     #[serde(default)]
     pub rect: Option<[f64; 4]>,
+    /// A convex polygon on the counter, world frame: corners [x, y] in counter-clockwise order.
+    #[serde(default)]
+    pub polygon: Option<Vec<[f64; 2]>>,
     /// On top of another object of the task (by task-local name).
     #[serde(default)]
     pub on: Option<String>,
