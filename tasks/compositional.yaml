@@ -9,70 +9,70 @@ defaults:
   max_steps: 60
 tasks:
   - id: put_bottle_on_plate
-    version: 1
+    version: 2
     instruction: put the bottle on the plate
     objects:
-      bottle: { id: bottle, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      bottle: { id: bottle, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 4, RAD-A: 7, RAD: 7 } }
 
   - id: put_potato_on_plate
-    version: 1
+    version: 2
     instruction: put the potato on the plate
     objects:
-      potato: { id: potato, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      potato: { id: potato, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 6, ECoT-GT: 5, RAD-A: 8, RAD: 7 } }
 
   - id: put_cupcake_on_rack
-    version: 1
+    version: 2
     instruction: put the cupcake on the rack
     objects:
-      cupcake: { id: cupcake, role: source, at: counter_near }
-      rack: { id: rack, role: target, at: { region: rack_spot, yaw: [-10, 10] } }
+      cupcake: { id: cupcake, role: source, at: sink_front }
+      rack: { id: rack, role: target, at: { region: counter_view, yaw: [-15, 15] } }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 6, ECoT-GT: 7, RAD-A: 7, RAD: 6 } }
 
   - id: put_salt_on_pizza
-    version: 1
+    version: 2
     split: unseen
     instruction: put the salt on the pizza
     objects:
-      salt: { id: salt, role: source, at: counter_near }
-      pizza: { id: pizza, role: target, at: counter_far }
+      salt: { id: salt, role: source, at: sink_front }
+      pizza: { id: pizza, role: target, at: sink }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 2 } }
 
   - id: put_sushi_on_rack
-    version: 1
+    version: 2
     split: unseen
     instruction: put the sushi on the rack
     objects:
-      sushi: { id: sushi, role: source, at: counter_near }
-      rack: { id: rack, role: target, at: { region: rack_spot, yaw: [-10, 10] } }
+      sushi: { id: sushi, role: source, at: sink_front }
+      rack: { id: rack, role: target, at: { region: counter_view, yaw: [-15, 15] } }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 3 } }
 
   - id: put_green_bottle_on_plate
-    version: 1
+    version: 2
     split: unseen
     instruction: put the green bottle on the plate
     objects:
-      green_bottle: { id: green_bottle, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      green_bottle: { id: green_bottle, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 2 } }
 
   - id: put_vegetables_in_sink
-    version: 1
+    version: 2
     split: unseen
     instruction: put the vegetables in the sink
     max_steps: 120
     objects:
-      carrot: { id: carrot, role: source, at: counter_near }
-      eggplant: { id: eggplant, role: source, at: counter_far }
+      carrot: { id: carrot, role: source, at: counter_view }
+      eggplant: { id: eggplant, role: source, at: counter_view }
     # One vegetable in the sink earns half; both, full credit (carrot first, then eggplant).
     scoring:
       stages:
@@ -86,28 +86,28 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 4 } }
 
   - id: put_eggplant_in_sink
-    version: 1
+    version: 2
     split: unseen
     instruction: put the eggplant in the sink
     max_steps: 120
     objects:
-      eggplant: { id: eggplant, role: source, at: counter_near }
+      eggplant: { id: eggplant, role: source, at: counter_view }
     scoring: place_in
 
   - id: stack_green_block_on_yellow_block
-    version: 1
+    version: 2
     split: unseen
     instruction: put the green block on the yellow block
     objects:
-      green_block: { id: green_cube, role: source, at: counter_near }
-      yellow_block: { id: yellow_cube, role: target, at: counter_far }
+      green_block: { id: green_cube, role: source, at: sink_front }
+      yellow_block: { id: yellow_cube, role: target, at: sink }
     scoring: pick_and_place
 
   - id: put_spoon_on_towel
-    version: 1
+    version: 2
     split: unseen
     instruction: put the spoon on the towel
     objects:
-      spoon: { id: spoon, role: source, at: counter_near }
-      towel: { id: cloth, role: target, at: counter_far }
+      spoon: { id: spoon, role: source, at: counter_view }
+      towel: { id: cloth, role: target, at: sink }
     scoring: pick_and_place

@@ -8,91 +8,91 @@ defaults:
   max_steps: 60
 tasks:
   - id: pick_up_cup
-    version: 1
+    version: 2
     split: seen_in_human_data
     instruction: pick up the cup
     objects:
-      cup: { id: cup_small, role: source, at: counter_near }
+      cup: { id: cup_small, role: source, at: sink_front }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 3, RAD-A: 5, RAD: 6 } }
 
   - id: pick_up_tape
-    version: 1
+    version: 2
     split: seen_in_human_data
     instruction: pick up the tape
     objects:
-      tape: { id: tape, role: source, at: counter_near }
+      tape: { id: tape, role: source, at: sink }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 2, ECoT-GT: 3, RAD-A: 5, RAD: 4 } }
 
   - id: pick_up_cup_unseen
-    version: 1
+    version: 2
     instruction: pick up the cup
     objects:
-      cup: { id: cup_small, role: source, at: counter_near }
+      cup: { id: cup_small, role: source, at: sink_front }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 6 } }
 
   - id: pick_up_bowl
-    version: 1
+    version: 2
     instruction: pick up the bowl
     objects:
-      bowl: { id: bowl, role: source, at: counter_near }
+      bowl: { id: bowl, role: source, at: sink }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 4 } }
 
   - id: pick_up_tape_unseen
-    version: 1
+    version: 2
     instruction: pick up the tape
     objects:
-      tape: { id: tape, role: source, at: counter_near }
+      tape: { id: tape, role: source, at: sink }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 1 } }
 
   - id: pick_up_plushie
-    version: 1
+    version: 2
     instruction: pick up the plushie
     objects:
-      plushie: { id: plushie, role: source, at: counter_near }
+      plushie: { id: plushie, role: source, at: counter_view }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 4 } }
 
   - id: pick_up_tiger
-    version: 1
+    version: 2
     instruction: pick up the tiger
     objects:
-      tiger: { id: tiger, role: source, at: counter_near }
+      tiger: { id: tiger, role: source, at: sink_front }
     scoring: pick
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 3, RAD: 3, ECoT-GT: 3 } }
 
   - id: pick_up_controller
-    version: 1
+    version: 2
     instruction: pick up the controller
     objects:
-      controller: { id: controller, role: source, at: counter_near }
+      controller: { id: controller, role: source, at: counter_view }
     # The paper grants 0.5 for a grasp that slips: the controller's payload is high.
     scoring: pick_or_slip
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 2, RAD: 3.5, ECoT-GT: 2 } }
 
   - id: put_sushi_on_book
-    version: 1
+    version: 2
     instruction: put the sushi on the book
     objects:
-      sushi: { id: sushi, role: source, at: counter_near }
-      book: { id: book, role: target, at: { region: counter_far, yaw: [-30, 30] } }
+      sushi: { id: sushi, role: source, at: sink_front }
+      book: { id: book, role: target, at: { region: counter_view, yaw: [-30, 30] } }
     scoring: pick_and_place
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 4.5, RAD: 6.5, ECoT-GT: 5 } }
 
   - id: pick_up_banana
-    version: 1
+    version: 2
     instruction: pick up the banana
     objects:
-      banana: { id: banana, role: source, at: counter_near }
+      banana: { id: banana, role: source, at: counter_view }
     scoring: pick
 
   - id: pick_up_corn
-    version: 1
+    version: 2
     instruction: pick up the corn
     objects:
-      corn: { id: corn, role: source, at: counter_near }
+      corn: { id: corn, role: source, at: sink_front }
     scoring: pick

@@ -14,89 +14,89 @@ defaults:
     light_azimuth: [-60, 60]
 tasks:
   - id: pick_up_milk
-    version: 1
+    version: 2
     split: seen_in_human_data
     instruction: pick up the milk
     objects:
-      milk: { id: milk, role: source, at: counter_near }
+      milk: { id: milk, role: source, at: sink_front }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 3, RAD-A: 5, RAD: 5 } }
 
   - id: pick_up_tape_new_scene
-    version: 1
+    version: 2
     split: seen_in_human_data
     instruction: pick up the tape
     objects:
-      tape: { id: tape, role: source, at: counter_near }
+      tape: { id: tape, role: source, at: sink }
     scoring: pick
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 1, ECoT-GT: 2, RAD-A: 2, RAD: 5 } }
 
   - id: put_potato_next_to_plushie
-    version: 1
+    version: 2
     split: seen_in_human_data
     instruction: put the potato next to the plushie
     objects:
-      potato: { id: potato, role: source, at: counter_near }
-      plushie: { id: plushie_large, role: reference, at: counter_far }
+      potato: { id: potato, role: source, at: sink_front }
+      plushie: { id: plushie_large, role: reference, at: counter_view }
     scoring: place_next_to
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 1, RAD-A: 4, RAD: 5 } }
 
   - id: put_carrot_on_plate_new_scene
-    version: 1
+    version: 2
     instruction: put the carrot on the plate
     objects:
-      carrot: { id: carrot, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      carrot: { id: carrot, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 6 } }
 
   - id: put_bottle_on_book
-    version: 1
+    version: 2
     instruction: put the bottle on the book
     objects:
-      bottle: { id: bottle, role: source, at: counter_near }
-      book: { id: book, role: target, at: { region: counter_far, yaw: [-30, 30] } }
+      bottle: { id: bottle, role: source, at: sink_front }
+      book: { id: book, role: target, at: { region: counter_view, yaw: [-30, 30] } }
     scoring: pick_and_place
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 0, RAD: 4 } }
 
   - id: pick_up_cup_in_clutter
-    version: 1
+    version: 2
     instruction: pick up the cup
     objects:
-      cup: { id: cup_small, role: source, at: counter_near }
+      cup: { id: cup_small, role: source, at: sink_front }
     scoring: pick
     scene: { distractors: [clutter], distractor_count: [3, 4] }
 
   - id: put_potato_on_plate_among_toys
-    version: 1
+    version: 2
     instruction: put the potato on the plate
     objects:
-      potato: { id: potato, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      potato: { id: potato, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
     scene: { distractors: [toys], distractor_count: [2, 3], light_intensity: [0.5, 0.8] }
 
   - id: put_salt_on_plate_in_kitchen
-    version: 1
+    version: 2
     instruction: put the salt on the plate
     objects:
-      salt: { id: salt, role: source, at: counter_near }
-      plate: { id: plate, role: target, at: counter_far }
+      salt: { id: salt, role: source, at: sink_front }
+      plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
-    scene: { distractors: [kitchen, stove_top], distractor_count: [2, 3] }
+    scene: { distractors: [kitchen], distractor_count: [2, 3] }
 
   - id: put_eggplant_in_sink_new_scene
-    version: 1
+    version: 2
     instruction: put the eggplant in the sink
     max_steps: 120
     objects:
-      eggplant: { id: eggplant, role: source, at: counter_near }
+      eggplant: { id: eggplant, role: source, at: counter_view }
     scoring: place_in
 
   - id: pick_up_green_block_dim_light
-    version: 1
+    version: 2
     instruction: pick up the green block
     objects:
-      block: { id: green_cube, role: source, at: counter_near }
+      block: { id: green_cube, role: source, at: sink_front }
     scoring: pick
     scene: { light_intensity: [0.3, 0.5], counter_colours: [[0.30, 0.30, 0.32]] }

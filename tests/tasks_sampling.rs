@@ -75,8 +75,11 @@ fn same_seed_same_layout_on_any_thread_count() {
 
 #[test]
 fn ten_trials_spread_over_the_source_region() {
-    let t = task("put_bottle_on_plate");
-    let r = region("counter_near").unwrap();
+    let t = task("stack_green_block_on_yellow_block");
+    // The 3 cm block starts in the sink's front compartment, wholly inside it: its centre keeps
+    // half its (yawed) footprint, at most 42 mm across, from the edges.
+    let r = region("sink_front").unwrap();
+    let diameter = 0.03 * std::f64::consts::SQRT_2;
     let (lo, hi) = r.bounds();
     let pos: Vec<[f64; 2]> = (0..10)
         .map(|i| {
@@ -85,7 +88,7 @@ fn ten_trials_spread_over_the_source_region() {
                 .scene
                 .objects
                 .iter()
-                .find(|o| o.name == "bottle")
+                .find(|o| o.name == "green_block")
                 .unwrap();
             [o.position[0], o.position[1]]
         })
@@ -105,10 +108,11 @@ fn ten_trials_spread_over_the_source_region() {
     for axis in 0..2 {
         let min = pos.iter().map(|p| p[axis]).fold(f64::MAX, f64::min);
         let max = pos.iter().map(|p| p[axis]).fold(f64::MIN, f64::max);
-        let cover = (max - min) / (hi[axis] - lo[axis]);
+        // Of the range the centre can take with the whole block inside.
+        let cover = (max - min) / (hi[axis] - lo[axis] - diameter);
         assert!(
             cover > 0.5,
-            "10 trials cover only {:.0}% of the region along axis {axis}",
+            "10 trials cover only {:.0}% of the centre's range along axis {axis}",
             cover * 100.0
         );
     }

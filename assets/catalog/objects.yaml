@@ -192,17 +192,17 @@ objects:
     source: "children's book, 150 x 110 x 20 mm"
   - id: rack
     name: the dish rack
-    mass: 0.3
+    mass: 0.2
     shape:
       compound:
         parts:
-          - shape: { box: { size: [0.20, 0.14, 0.008] } }
-          - { shape: { box: { size: [0.20, 0.006, 0.05] } }, offset: [0.0, 0.067, 0.0] }
-          - { shape: { box: { size: [0.20, 0.006, 0.05] } }, offset: [0.0, -0.067, 0.0] }
-          - { shape: { box: { size: [0.006, 0.14, 0.05] } }, offset: [0.097, 0.0, 0.0] }
-          - { shape: { box: { size: [0.006, 0.14, 0.05] } }, offset: [-0.097, 0.0, 0.0] }
+          - shape: { box: { size: [0.15, 0.11, 0.008] } }
+          - { shape: { box: { size: [0.15, 0.006, 0.045] } }, offset: [0.0, 0.052, 0.0] }
+          - { shape: { box: { size: [0.15, 0.006, 0.045] } }, offset: [0.0, -0.052, 0.0] }
+          - { shape: { box: { size: [0.006, 0.11, 0.045] } }, offset: [0.072, 0.0, 0.0] }
+          - { shape: { box: { size: [0.006, 0.11, 0.045] } }, offset: [-0.072, 0.0, 0.0] }
     look: { colour: [0.98, 0.90, 0.55] }
-    source: "the yellow dish rack of the Toy Sink (bridge_sink.png), 200 x 140 x 50 mm"
+    source: "the yellow dish rack of the Toy Sink (bridge_sink.png), toy-sized 150 x 110 x 45 mm"
   - id: pot
     name: the pot
     mass: 0.2

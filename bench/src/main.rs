@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod render_cmd;
 mod tasks_cmd;
 
 #[derive(Parser)]
@@ -22,6 +23,8 @@ struct Cli {
 enum Command {
     /// Pick an object from the counter and put it on the plate or in the sink, and report.
     SimDemo(demo::DemoArgs),
+    /// Render the policy's view of a sampled episode, with depth, segmentation and truth.
+    Render(render_cmd::RenderArgs),
     /// Task-suite authoring tools.
     #[command(subcommand)]
     Tasks(tasks_cmd::TasksCmd),
@@ -35,5 +38,6 @@ fn main() -> Result<()> {
     {
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),
+        Command::Render(args) => render_cmd::run(&args),
     }
 }

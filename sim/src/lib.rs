@@ -13,6 +13,7 @@ pub mod controller;
 pub mod error;
 pub mod math;
 pub mod pick_place;
+pub mod render;
 pub mod robot;
 pub mod scene;
 pub mod settings;

@@ -30,10 +30,10 @@ pub const SINK_POSITION: [f64; 3] = [-0.16, 0.13, 0.88];
 /// Sink outer size (m), from its model's bounding box.
 pub const SINK_SIZE: [f64; 3] = [0.269, 0.393, 0.115];
 /// Centre of the sink's main basin in the world (ray-cast from the sink model: its floor is
-/// flat at 0.040-0.045 m above the model's base over sink-frame x -0.04..0.12, y 0..0.135).
-pub const SINK_BASIN_CENTER: [f64; 2] = [-0.12, 0.20];
+/// flat at 0.040-0.043 m above the model's base over sink-frame x -0.05..0.09, y 0..0.14).
+pub const SINK_BASIN_CENTER: [f64; 2] = [-0.14, 0.20];
 /// Half extents of the basin floor (m).
-pub const SINK_BASIN_HALF: [f64; 2] = [0.07, 0.06];
+pub const SINK_BASIN_HALF: [f64; 2] = [0.07, 0.07];
 /// World height of the basin floor.
 pub const SINK_BASIN_FLOOR: f64 = 0.88 + 0.042;
 /// World height of the sink's rim (0.093-0.116 m above its base).

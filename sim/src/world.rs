@@ -54,6 +54,7 @@ pub struct StepInfo {
 /// A running episode.
 pub struct World {
     physics: PhysicsWorld,
+    fixtures: Vec<(String, ColliderHandle)>,
     robot: RobotHandles,
     controller: Controller,
     objects: Vec<ObjectInstance>,
@@ -76,7 +77,7 @@ impl World {
             SpringCoefficients::new(settings.contact_frequency, settings.contact_damping_ratio);
         ip.contact_recycling = settings.contact_recycling;
 
-        insert_fixtures(assets, settings, &mut physics.colliders);
+        let fixtures = insert_fixtures(assets, settings, &mut physics.colliders);
 
         let base_pose = Isometry3::from_parts(
             Translation3::new(
@@ -179,6 +180,7 @@ impl World {
         }
         Ok(Self {
             physics,
+            fixtures,
             robot,
             controller,
             objects,
@@ -377,6 +379,45 @@ impl World {
         ee.inverse_transform_point(&(c / 2.0).into()).coords
     }
 
+    /// Fixture shapes with their world poses, keyed `fixture/...` (for the renderer).
+    pub fn fixture_shapes(&self) -> Vec<(String, SharedShape, Pose)> {
+        self.fixtures
+            .iter()
+            .map(|(k, h)| {
+                let c = &self.physics.colliders[*h];
+                (k.clone(), c.shared_shape().clone(), *c.position())
+            })
+            .collect()
+    }
+
+    /// Visual meshes of each robot link: (link name, [(OBJ path, scale, pose in the link)]).
+    pub fn robot_visuals(&self) -> Vec<(String, Vec<crate::robot::physics::LinkVisual>)> {
+        self.robot
+            .link_names
+            .iter()
+            .cloned()
+            .zip(self.robot.link_visuals.iter().cloned())
+            .collect()
+    }
+
+    /// World pose of each robot link.
+    pub fn robot_link_poses(&self) -> Vec<(String, Isometry3<f64>)> {
+        self.robot
+            .link_names
+            .iter()
+            .zip(&self.robot.link_bodies)
+            .map(|(n, b)| (n.clone(), pose_to_iso(self.physics.bodies[*b].position())))
+            .collect()
+    }
+
+    /// World position of the end-effector point (`ee_gripper_link`).
+    pub fn ee_world_position(&self) -> Vector3<f64> {
+        self.robot
+            .ee_world_pose(&self.physics.bodies)
+            .translation
+            .vector
+    }
+
     /// Poses of every body, in insertion order: the world's full state for determinism checks.
     pub fn body_poses(&self) -> Vec<[f32; 7]> {
         self.physics
@@ -391,7 +432,12 @@ impl World {
     }
 }
 
-fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut ColliderSet) {
+fn insert_fixtures(
+    assets: &SimAssets,
+    settings: &SimSettings,
+    colliders: &mut ColliderSet,
+) -> Vec<(String, ColliderHandle)> {
+    let mut out = Vec::new();
     let fixture = |shape: SharedShape, pose: Pose| {
         ColliderBuilder::new(shape)
             .position(pose)
@@ -407,12 +453,15 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
     // Counter top: 1.2 x 2.4 m, 5 cm thick, well beyond the arm's reach on every side (the far
     // end, out of reach, is a parking area for tests and distractors).
     let counter_half = Vector::new(0.6, 1.2, 0.025);
-    colliders.insert(fixture(
-        SharedShape::cuboid(counter_half.x, counter_half.y, counter_half.z),
-        Pose::from_translation(Vector::new(
-            -0.10,
-            -0.60,
-            f(COUNTER_HEIGHT) - counter_half.z,
+    out.push((
+        "fixture/counter".to_string(),
+        colliders.insert(fixture(
+            SharedShape::cuboid(counter_half.x, counter_half.y, counter_half.z),
+            Pose::from_translation(Vector::new(
+                -0.10,
+                -0.60,
+                f(COUNTER_HEIGHT) - counter_half.z,
+            )),
         )),
     ));
     // Sink basin: SimplerEnv's 82 convex parts.
@@ -421,8 +470,11 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
         f(SINK_POSITION[1]),
         f(SINK_POSITION[2]),
     ));
-    for (p, s) in &assets.sink {
-        colliders.insert(fixture(s.clone(), sink_pose * *p));
+    for (k, (p, s)) in assets.sink.iter().enumerate() {
+        out.push((
+            format!("fixture/sink/{k}"),
+            colliders.insert(fixture(s.clone(), sink_pose * *p)),
+        ));
     }
     // Stove plate with its burners.
     let sp = Vector::new(
@@ -430,32 +482,28 @@ fn insert_fixtures(assets: &SimAssets, settings: &SimSettings, colliders: &mut C
         f(STOVE_POSITION[1]),
         f(STOVE_POSITION[2]),
     );
-    colliders.insert(fixture(
-        SharedShape::cuboid(
-            f(STOVE_SIZE[0] / 2.0),
-            f(STOVE_SIZE[1] / 2.0),
-            f(STOVE_SIZE[2] / 2.0),
-        ),
-        Pose::from_translation(sp + Vector::new(0.0, 0.0, f(STOVE_SIZE[2] / 2.0))),
-    ));
-    // Back wall.
-    colliders.insert(fixture(
-        SharedShape::cuboid(0.01, 1.2, 0.3),
-        Pose::from_translation(Vector::new(
-            f(BACK_WALL_X) - 0.01,
-            -0.60,
-            f(COUNTER_HEIGHT) + 0.3,
+    out.push((
+        "fixture/stove".to_string(),
+        colliders.insert(fixture(
+            SharedShape::cuboid(
+                f(STOVE_SIZE[0] / 2.0),
+                f(STOVE_SIZE[1] / 2.0),
+                f(STOVE_SIZE[2] / 2.0),
+            ),
+            Pose::from_translation(sp + Vector::new(0.0, 0.0, f(STOVE_SIZE[2] / 2.0))),
         )),
     ));
-}
-
-impl World {
-    /// Number of collider pairs in active contact: a diagnostic of how contact-rich a step is.
-    pub fn active_contact_pairs(&self) -> usize {
-        self.physics
-            .narrow_phase
-            .contact_pairs()
-            .filter(|p| p.has_any_active_contact())
-            .count()
-    }
+    // Back wall.
+    out.push((
+        "fixture/wall".to_string(),
+        colliders.insert(fixture(
+            SharedShape::cuboid(0.01, 1.2, 0.3),
+            Pose::from_translation(Vector::new(
+                f(BACK_WALL_X) - 0.01,
+                -0.60,
+                f(COUNTER_HEIGHT) + 0.3,
+            )),
+        )),
+    ));
+    out
 }

@@ -26,14 +26,38 @@ fn rect(name: &'static str, x0: f64, y0: f64, x1: f64, y1: f64, surface: f64) ->
     }
 }
 
-/// All named regions. The counter regions lie left of the sink (world y < -0.08), 0.15-0.40 m
-/// from the robot base.
+/// All named regions. `sink`, `sink_front`, `counter_view` and `behind_sink` are in the
+/// Bridge sink camera's view; the other counter regions lie left of the sink (world y < -0.08),
+/// in reach but out of that view.
 pub fn regions() -> Vec<Region> {
     let c = COUNTER_HEIGHT;
     let [bx, by] = SINK_BASIN_CENTER;
     let [hx, hy] = SINK_BASIN_HALF;
     let [sx, sy, sz] = STOVE_POSITION;
     vec![
+        // The visible strip of counter left of the sink: the image's left edge is the line
+        // y = x - 0.02 at counter height (ray-cast from the sink camera).
+        Region {
+            name: "counter_view",
+            polygon: vec![
+                [-0.18, -0.21],
+                [-0.06, -0.09],
+                [-0.32, -0.09],
+                [-0.32, -0.21],
+            ],
+            surface: c,
+        },
+        // The sink's small front compartment (floor 47 mm above the sink's base).
+        rect(
+            "sink_front",
+            -0.195,
+            -0.005,
+            -0.065,
+            0.06,
+            sinkbench_sim::scene::SINK_POSITION[2] + 0.047,
+        ),
+        // The counter behind the sink, at the top of the image, out of reach: for distractors.
+        rect("behind_sink", -0.44, -0.05, -0.32, 0.30, c),
         rect("counter_near", -0.02, -0.20, 0.10, -0.10, c),
         rect("counter_far", -0.16, -0.22, -0.04, -0.10, c),
         rect("counter_left", -0.10, -0.32, 0.06, -0.22, c),
@@ -44,12 +68,13 @@ pub fn regions() -> Vec<Region> {
         rect("rack_spot", -0.24, -0.16, -0.12, -0.14, c),
         // Everything left of the sink, reachable or not: where distractors go.
         rect("clutter", -0.34, -0.50, 0.30, -0.09, c),
+        // Footprints must lie inside the basin, so its region is the whole flat floor.
         rect(
             "sink",
-            bx - hx + 0.02,
-            by - hy + 0.02,
-            bx + hx - 0.02,
-            by + hy - 0.02,
+            bx - hx + 0.005,
+            by - hy + 0.005,
+            bx + hx - 0.005,
+            by + hy - 0.005,
             SINK_BASIN_FLOOR,
         ),
         rect(
@@ -81,7 +106,7 @@ pub const DISTRACTOR_SETS: &[(&str, &[&str], &str)] = &[
         &["plushie_large", "tiger", "banana", "green_cube"],
         "clutter",
     ),
-    ("stove_top", &["pot", "spoon", "cup_small"], "stove"),
+    ("stove_top", &["spoon", "cup_small", "tiger"], "stove"),
 ];
 
 impl Region {

@@ -219,7 +219,24 @@ fn place_one(
                     attempts: 0,
                     constraint: format!("unknown region `{name}`"),
                 })?;
-                let (lo, hi) = r.bounds();
+                let (rlo, rhi) = r.bounds();
+                let (mut lo, mut hi) = (rlo, rhi);
+                // Where the whole footprint must fit, draw the centre only where it can: every
+                // footprint point w needs rlo <= centre + w <= rhi.
+                if (r.surface - COUNTER_HEIGHT).abs() > 1e-9 {
+                    let (c, s) = (yaw.cos(), yaw.sin());
+                    for [fx, fy] in footprint(&model.parts) {
+                        let (wx, wy) = (c * fx - s * fy, s * fx + c * fy);
+                        lo = [lo[0].max(rlo[0] - wx), lo[1].max(rlo[1] - wy)];
+                        hi = [hi[0].min(rhi[0] - wx), hi[1].min(rhi[1] - wy)];
+                    }
+                    if lo[0] > hi[0] || lo[1] > hi[1] {
+                        *rejections
+                            .entry("its footprint leaves its region".into())
+                            .or_default() += 1;
+                        continue;
+                    }
+                }
                 let p = [
                     rng.random_range(lo[0]..=hi[0]),
                     rng.random_range(lo[1]..=hi[1]),
@@ -256,7 +273,7 @@ fn place_one(
                 (p[0], p[1], COUNTER_HEIGHT, None)
             }
             StartPlace::On(base) => {
-                let (_, bpose, _) =
+                let (bobj, bpose, _) =
                     placed
                         .iter()
                         .find(|(b, _, _)| &b.name == base)
@@ -267,13 +284,7 @@ fn place_one(
                             attempts: 0,
                             constraint: format!("`{base}` is not placed"),
                         })?;
-                let bmodel = assets.object(
-                    &placed
-                        .iter()
-                        .find(|(b, _, _)| &b.name == base)
-                        .map(|(b, _, _)| b.id.clone())
-                        .unwrap_or_default(),
-                )?;
+                let bmodel = assets.object(&bobj.id)?;
                 let (blo, bhi) = sinkbench_sim::shapes::parts_aabb(&bmodel.parts);
                 let spread = 0.25 * ((bhi.x - blo.x).min(bhi.y - blo.y) as f64);
                 let bt = bpose.translation.vector;
@@ -290,6 +301,21 @@ fn place_one(
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
         );
         let gp = iso_to_pose(&pose);
+        // In the sink or on the stove the whole footprint must lie on that floor; on the
+        // counter the centre is enough, and the fixture check below keeps toys off the sink.
+        if let Some(area) = area_of(&o.place).filter(|a| (a.surface - COUNTER_HEIGHT).abs() > 1e-9)
+        {
+            let inside = footprint(&model.parts).iter().all(|c| {
+                let w = pose * nalgebra::Point3::new(c[0], c[1], 0.0);
+                area.contains([w.x, w.y])
+            });
+            if !inside {
+                *rejections
+                    .entry("its footprint leaves its region".into())
+                    .or_default() += 1;
+                continue;
+            }
+        }
         // Other objects (not the one it stands on).
         let clash = placed.iter().find(|(p, ppose, pshape)| {
             if base.as_deref() == Some(p.name.as_str()) {
@@ -372,4 +398,44 @@ pub fn reachable(assets: &SimAssets, point: Vector3<f64>) -> bool {
             .solve_ik(&target, &q0, &Default::default())
             .converged
     })
+}
+
+/// The area an object's footprint must stay in, for region, rectangle and polygon places.
+fn area_of(place: &StartPlace) -> Option<crate::regions::Region> {
+    match place {
+        StartPlace::Region(name) => region(name),
+        StartPlace::Rect([x0, y0, x1, y1]) => Some(crate::regions::Region {
+            name: "rect",
+            polygon: vec![[*x0, *y0], [*x1, *y0], [*x1, *y1], [*x0, *y1]],
+            surface: COUNTER_HEIGHT,
+        }),
+        StartPlace::Polygon(corners) => Some(crate::regions::Region {
+            name: "polygon",
+            polygon: corners.clone(),
+            surface: COUNTER_HEIGHT,
+        }),
+        StartPlace::On(_) => None,
+    }
+}
+
+/// Extreme points of an object's shape in 16 horizontal directions (object frame, xy): its
+/// footprint, tighter than a bounding box for round toys.
+fn footprint(parts: &[(Pose, SharedShape)]) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    for k in 0..16 {
+        let a = std::f32::consts::TAU * k as f32 / 16.0;
+        let dir = Vector::new(a.cos(), a.sin(), 0.0);
+        let best = parts
+            .iter()
+            .filter_map(|(p, s)| {
+                let local = p.rotation.inverse() * dir;
+                let pt = s.as_support_map()?.local_support_point(local);
+                Some(p.transform_point(pt))
+            })
+            .max_by(|x, y| x.dot(dir).total_cmp(&y.dot(dir)));
+        if let Some(b) = best {
+            out.push([b.x as f64, b.y as f64]);
+        }
+    }
+    out
 }

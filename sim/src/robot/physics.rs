@@ -32,6 +32,9 @@ const PAD_HEIGHT: f32 = 0.024;
 /// face, so that the closed gap is 2q - 0.022 m as with the mesh.
 const PAD_INNER_FACE: f32 = 0.011;
 
+/// A link's visual mesh: (OBJ path, scale, pose in the link frame).
+pub type LinkVisual = (std::path::PathBuf, [f64; 3], Isometry3<f64>);
+
 /// Handles of the robot inside a world.
 #[derive(Clone, Debug)]
 pub struct RobotHandles {
@@ -39,6 +42,8 @@ pub struct RobotHandles {
     pub link_bodies: Vec<RigidBodyHandle>,
     /// Link names, parallel to `link_bodies`.
     pub link_names: Vec<String>,
+    /// Visual meshes per link, parallel to `link_bodies`: (OBJ path, scale, pose in the link).
+    pub link_visuals: Vec<Vec<LinkVisual>>,
     /// The six arm joints.
     pub arm: [MultibodyJointHandle; 6],
     /// Left (driven) and right finger joints.
@@ -196,6 +201,23 @@ pub fn insert_robot(
     let robot = RobotHandles {
         link_bodies: handles.links.iter().map(|l| l.body).collect(),
         link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
+        link_visuals: robot
+            .links
+            .iter()
+            .map(|l| {
+                l.visual
+                    .iter()
+                    .filter_map(|v| match &v.geometry {
+                        urdf_rs::Geometry::Mesh { filename, scale } => Some((
+                            desc.mesh_dir.join(filename),
+                            scale.map(|s| *s).unwrap_or([1.0; 3]),
+                            crate::math::urdf_origin(*v.origin.xyz, *v.origin.rpy),
+                        )),
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect(),
         arm,
         fingers,
         pads,

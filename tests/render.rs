@@ -1,0 +1,183 @@
+//! Headless rendering of the Bridge sink view, and its ground truth, on whatever adapter the
+//! machine has (lavapipe, llvmpipe GL, or a GPU).
+
+mod common;
+
+use common::assets;
+use nalgebra::Point3;
+use sinkbench_sim::render::{
+    Annotations, Camera, Look, RenderOptions, Renderer, FIXTURE_ID, OBJECT_ID0, ROBOT_ID,
+};
+use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_POSITION};
+use sinkbench_sim::*;
+
+/// A cube in the sink's front compartment and a plate in its basin, as the shipped tasks
+/// place sources and targets.
+fn scene() -> SceneSpec {
+    let [bx, by] = SINK_BASIN_CENTER;
+    let mut cube = PlacedObject::on_counter("green_cube", -0.13, 0.03, 0.3);
+    cube.position[2] = SINK_POSITION[2] + 0.047;
+    let mut plate = PlacedObject::on_counter("plate", bx, by, 0.0);
+    plate.position[2] = SINK_BASIN_FLOOR;
+    SceneSpec::with_objects(vec![cube, plate])
+}
+
+fn world() -> World {
+    let mut w = World::build(assets(), &scene(), &SimSettings::default()).unwrap();
+    w.settle(0.4).unwrap();
+    w
+}
+
+#[test]
+fn sink_view_shows_the_robot_the_sink_and_the_objects_with_true_annotations() {
+    let w = world();
+    let r = Renderer::new(assets(), &w, RenderOptions::default())
+        .expect("an adapter (install mesa-vulkan-drivers or libegl-mesa0)");
+    let cam = Camera::bridge_sink(w.base_pose());
+    let f = r.render(assets(), &w, &cam, &Look::default()).unwrap();
+    assert_eq!((f.width, f.height), (640, 480));
+    assert_eq!(f.rgb.len(), 640 * 480 * 3);
+    let count = |id: u32| f.segmentation.iter().filter(|s| **s == id).count();
+    assert!(
+        count(FIXTURE_ID) > 640 * 480 / 3,
+        "the sink and counter fill much of the view"
+    );
+    assert!(count(ROBOT_ID) > 500, "the gripper is in view");
+    let objects = [
+        (OBJECT_ID0, "green_cube".to_string()),
+        (OBJECT_ID0 + 1, "plate".to_string()),
+    ];
+    let truth = Annotations::compute(
+        &f,
+        &cam,
+        &Point3::from(w.ee_world_position()),
+        &objects,
+        256,
+    );
+    for name in ["green_cube", "plate"] {
+        let b = truth
+            .objects
+            .iter()
+            .find(|b| b.name == name)
+            .unwrap_or_else(|| panic!("{name} is not visible: {truth:?}"));
+        assert!(
+            b.bbox[0] < b.bbox[2] && b.bbox[1] < b.bbox[3],
+            "{name} box {:?}",
+            b.bbox
+        );
+        assert!(
+            b.bbox.iter().all(|v| (0..256).contains(v)),
+            "{name} box {:?} leaves the 256x256 image",
+            b.bbox
+        );
+        assert!(
+            b.visible_fraction > 0.3 && b.visible_fraction <= 1.0,
+            "{name} visible {}",
+            b.visible_fraction
+        );
+    }
+    // The cube's box contains the projection of its centre, and its depth is the distance
+    // along the optical axis.
+    let cube = w.object_pose("green_cube").unwrap().translation.vector
+        + nalgebra::Vector3::new(0.0, 0.0, 0.015);
+    let ([u, v], z) = cam.project(&Point3::from(cube)).unwrap();
+    let b = &truth.objects[0].bbox;
+    let (u256, v256) = ((u + 0.5) * 256.0 / 640.0, (v + 0.5) * 256.0 / 480.0);
+    assert!(
+        (b[0] as f64) <= u256
+            && u256 <= (b[2] + 1) as f64
+            && (b[1] as f64) <= v256
+            && v256 <= (b[3] + 1) as f64,
+        "cube centre ({u256:.1}, {v256:.1}) outside its box {b:?}"
+    );
+    let px = v.round() as usize * 640 + u.round() as usize;
+    assert_eq!(
+        f.segmentation[px], OBJECT_ID0,
+        "the cube's centre pixel is labelled the cube"
+    );
+    // The pixel sees the cube's surface, within a cube size of its centre.
+    assert!(
+        (f.depth[px] as f64 - z).abs() < 0.03,
+        "depth {} vs the cube's centre at {z}",
+        f.depth[px]
+    );
+    // The gripper pixel is in the image and lands on or near robot pixels.
+    let [gx, gy] = truth.gripper.expect("gripper in front of the camera");
+    assert!(
+        (0..256).contains(&gx) && (0..256).contains(&gy),
+        "gripper pixel {gx}, {gy}"
+    );
+    // Background (the sky) is beyond everything.
+    assert!(f
+        .depth
+        .iter()
+        .zip(&f.segmentation)
+        .all(|(d, s)| (*s == 0) == d.is_infinite()));
+}
+
+#[test]
+fn rendering_is_deterministic() {
+    let w = world();
+    let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
+    let cam = Camera::bridge_sink(w.base_pose());
+    let a = r.render(assets(), &w, &cam, &Look::default()).unwrap();
+    let b = r.render(assets(), &w, &cam, &Look::default()).unwrap();
+    assert!(
+        a.rgb == b.rgb && a.segmentation == b.segmentation,
+        "two renders of the same state differ"
+    );
+}
+
+#[test]
+fn rows_are_read_back_unpadded_at_widths_that_are_not_256_byte_multiples() {
+    // 224 x 4 = 896 bytes per row is not a multiple of 256: the readback must drop the padding.
+    // Same intrinsics at width 256 and 224: the first 224 columns see the same rays.
+    let w = world();
+    let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
+    let mut wide = Camera::bridge_sink(w.base_pose());
+    (wide.width, wide.height, wide.cx, wide.cy) = (256, 200, 160.0, 100.0);
+    let mut narrow = wide.clone();
+    narrow.width = 224;
+    let a = r.render(assets(), &w, &wide, &Look::default()).unwrap();
+    let b = r.render(assets(), &w, &narrow, &Look::default()).unwrap();
+    let mut differing = 0;
+    for row in 0..200 {
+        for col in 0..224 {
+            if a.segmentation[row * 256 + col] != b.segmentation[row * 224 + col] {
+                differing += 1;
+            }
+        }
+    }
+    assert!(
+        differing < 224 * 200 / 500,
+        "{differing} pixels differ: rows are misaligned"
+    );
+}
+
+#[test]
+fn forcing_a_backend_without_an_adapter_is_a_clear_error_or_works() {
+    // Whichever of Vulkan and GL this machine lacks must fail with the package to install.
+    let w = world();
+    for backend in [
+        sinkbench_sim::render::Backend::Vulkan,
+        sinkbench_sim::render::Backend::Gl,
+    ] {
+        match Renderer::new(
+            assets(),
+            &w,
+            RenderOptions {
+                backend,
+                ..Default::default()
+            },
+        ) {
+            Ok(r) => assert!(!r.adapter.is_empty()),
+            Err(e) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains("mesa-vulkan-drivers") || msg.contains("libegl-mesa0"),
+                    "{msg}"
+                );
+            }
+        }
+    }
+}
