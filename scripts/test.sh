@@ -1,7 +1,13 @@
 #!/usr/bin/env bash
-# The test command of the README: builds and runs every test of the workspace in release mode
-# (physics tests crawl unoptimised). Nothing beyond the Rust toolchain is needed yet; later
-# issues (headless rendering) install their system packages here.
+# The test command of the README: installs what the tests need (scripts/setup.sh: Mesa's
+# lavapipe for headless rendering), then builds and runs every test of the workspace in
+# release mode (physics tests crawl unoptimised).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/setup.sh
+# lavapipe warns when XDG_RUNTIME_DIR is unset; give it a private one.
+if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
+  export XDG_RUNTIME_DIR="${TMPDIR:-/tmp}/sinkbench-xdg-$(id -u)"
+  mkdir -p -m 0700 "$XDG_RUNTIME_DIR"
+fi
 cargo test --release --workspace --all-targets "$@"

@@ -25,6 +25,20 @@ pub enum TasksCmd {
     },
     /// Print the JSON Schema of suite files (tasks/schema.json).
     Schema,
+    /// Render the initial scene of each trial into a contact sheet: one row per task.
+    Preview {
+        /// Suite file or folder.
+        suite: PathBuf,
+        /// Trials per task (columns).
+        #[arg(long, default_value_t = 10)]
+        trials: u32,
+        /// Run seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output PNG; a `.txt` legend of the rows is written beside it.
+        #[arg(long, default_value = "preview.png")]
+        out: PathBuf,
+    },
 }
 
 fn paths_or_default(paths: &[PathBuf]) -> Vec<PathBuf> {
@@ -42,6 +56,12 @@ pub fn run(cmd: &TasksCmd) -> Result<()> {
             print!("{}", sinkbench_tasks::schema::suite_schema_json());
             Ok(())
         }
+        TasksCmd::Preview {
+            suite,
+            trials,
+            seed,
+            out,
+        } => preview(suite, *trials, *seed, out),
         TasksCmd::Ls { paths } => {
             let assets = SimAssets::load_default()?;
             for p in paths_or_default(paths) {
@@ -91,4 +111,68 @@ pub fn run(cmd: &TasksCmd) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Side of one contact-sheet tile (pixels).
+const TILE: u32 = 128;
+
+fn preview(suite: &std::path::Path, trials: u32, seed: u64, out: &std::path::Path) -> Result<()> {
+    use sinkbench_sim::render::{Camera, Look, RenderOptions, Renderer};
+    use sinkbench_sim::{SimSettings, World};
+    let assets = SimAssets::load_default()?;
+    let tasks = load_tasks(suite, &assets)?;
+    if tasks.is_empty() {
+        bail!("no tasks in {}", suite.display());
+    }
+    let mut sheet = image::RgbImage::new(TILE * trials, TILE * tasks.len() as u32);
+    let mut legend = String::new();
+    let mut renderer: Option<Renderer> = None;
+    for (row, task) in tasks.iter().enumerate() {
+        legend.push_str(&format!(
+            "row {row}: {} v{} \"{}\"\n",
+            task.id, task.version, task.instruction
+        ));
+        for trial in 0..trials {
+            let ep = sinkbench_tasks::sample_episode(task, &assets, seed, trial)?;
+            let mut world = World::build(&assets, &ep.scene, &SimSettings::default())?;
+            world.settle(0.4)?;
+            if renderer.is_none() {
+                renderer = Some(Renderer::new(&assets, &world, RenderOptions::default())?);
+            }
+            let r = renderer
+                .as_ref()
+                .ok_or_else(|| anyhow::anyhow!("no renderer"))?;
+            let look = Look {
+                counter_colour: ep.appearance.counter_colour,
+                wall_colour: ep.appearance.wall_colour,
+                light_intensity: ep.appearance.light_intensity,
+                light_azimuth: ep.appearance.light_azimuth,
+            };
+            let frame = r.render(
+                &assets,
+                &world,
+                &Camera::bridge_sink(world.base_pose()),
+                &look,
+            )?;
+            let full = image::RgbImage::from_raw(frame.width, frame.height, frame.rgb)
+                .ok_or_else(|| anyhow::anyhow!("bad frame size"))?;
+            let tile =
+                image::imageops::resize(&full, TILE, TILE, image::imageops::FilterType::Triangle);
+            image::imageops::replace(
+                &mut sheet,
+                &tile,
+                (trial * TILE) as i64,
+                (row as u32 * TILE) as i64,
+            );
+        }
+    }
+    sheet.save(out)?;
+    std::fs::write(out.with_extension("txt"), &legend)?;
+    print!("{legend}");
+    println!(
+        "{} tasks x {trials} trials -> {}",
+        tasks.len(),
+        out.display()
+    );
+    Ok(())
 }
