@@ -52,6 +52,25 @@ impl Camera {
         }
     }
 
+    /// The same view at another resolution: intrinsics scaled per axis, as resizing the image
+    /// would (640x480 to 256x256 gives non-square pixels, like bridge_orig's resize).
+    pub fn scaled(&self, width: u32, height: u32) -> Self {
+        let (sx, sy) = (
+            width as f64 / self.width as f64,
+            height as f64 / self.height as f64,
+        );
+        Self {
+            fx: self.fx * sx,
+            fy: self.fy * sy,
+            // Pixel centres: continuous coordinate u + 0.5 scales.
+            cx: (self.cx + 0.5) * sx - 0.5,
+            cy: (self.cy + 0.5) * sy - 0.5,
+            width,
+            height,
+            ..self.clone()
+        }
+    }
+
     /// World-to-clip matrix (wgpu NDC: x right, y up, depth 0..1).
     pub fn view_proj(&self) -> Matrix4<f64> {
         let (w, h) = (self.width as f64, self.height as f64);

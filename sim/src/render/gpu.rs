@@ -134,6 +134,60 @@ pub struct Renderer {
     /// Adapter name and backend, for manifests.
     pub adapter: String,
     options: RenderOptions,
+    targets: std::sync::Mutex<BTreeMap<(u32, u32), TargetSet>>,
+}
+
+/// Render targets and readback buffers of one image size.
+struct TargetSet {
+    colour: wgpu::Texture,
+    ids: wgpu::Texture,
+    depth_out: wgpu::Texture,
+    depth: wgpu::Texture,
+    buffers: [wgpu::Buffer; 3],
+    padded: u32,
+}
+
+impl TargetSet {
+    fn new(dev: &wgpu::Device, w: u32, h: u32) -> Self {
+        let make = |format, usage| {
+            dev.create_texture(&wgpu::TextureDescriptor {
+                label: None,
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let padded = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = || {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: None,
+                size: (padded * h) as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            })
+        };
+        Self {
+            colour: make(COLOUR_FORMAT, out_usage),
+            ids: make(ID_FORMAT, out_usage),
+            depth_out: make(DEPTH_OUT_FORMAT, out_usage),
+            depth: make(
+                wgpu::TextureFormat::Depth32Float,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ),
+            buffers: [buffer(), buffer(), buffer()],
+            padded,
+        }
+    }
 }
 
 fn mat(m: &Matrix4<f64>) -> [[f32; 4]; 4] {
@@ -288,6 +342,7 @@ impl Renderer {
             meshes,
             adapter: name,
             options,
+            targets: Default::default(),
         })
     }
 
@@ -296,7 +351,8 @@ impl Renderer {
         &self.options
     }
 
-    /// Renders `world` from `camera`; also counts each object's pixels when drawn alone.
+    /// Renders `world` from `camera`; also counts each object's pixels when drawn alone, for
+    /// the visible fractions of the annotations.
     pub fn render(
         &self,
         assets: &SimAssets,
@@ -304,11 +360,27 @@ impl Renderer {
         camera: &Camera,
         look: &Look,
     ) -> Result<Frame, RenderError> {
+        self.render_with(assets, world, camera, look, true)
+    }
+
+    /// As [`Renderer::render`]; without `visibility` the objects are not drawn alone (one pass
+    /// instead of one per object, for policies that only need the image).
+    pub fn render_with(
+        &self,
+        assets: &SimAssets,
+        world: &World,
+        camera: &Camera,
+        look: &Look,
+        visibility: bool,
+    ) -> Result<Frame, RenderError> {
         let items = drawables(assets, world, look.counter_colour, look.wall_colour);
         let (w, h) = (camera.width, camera.height);
         let full = self.draw(camera, look, &items)?;
         let mut unoccluded = BTreeMap::new();
-        for it in items.iter().filter(|d| d.id >= super::OBJECT_ID0) {
+        for it in items
+            .iter()
+            .filter(|d| visibility && d.id >= super::OBJECT_ID0)
+        {
             let alone = self.draw(camera, look, std::slice::from_ref(it))?;
             unoccluded.insert(
                 it.id,
@@ -333,30 +405,15 @@ impl Renderer {
     ) -> Result<Targets, RenderError> {
         let (w, h) = (camera.width, camera.height);
         let dev = &self.device;
-        let make = |format, usage| {
-            dev.create_texture(&wgpu::TextureDescriptor {
-                label: None,
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let colour = make(COLOUR_FORMAT, out_usage);
-        let ids = make(ID_FORMAT, out_usage);
-        let depth_out = make(DEPTH_OUT_FORMAT, out_usage);
-        let depth = make(
-            wgpu::TextureFormat::Depth32Float,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
+        // Targets and readback buffers are reused per size; a set is taken out of the cache
+        // while in use, so two threads drawing at once each get their own.
+        let set = self
+            .targets
+            .lock()
+            .map_err(|_| RenderError::Readback("target cache poisoned".into()))?
+            .remove(&(w, h))
+            .unwrap_or_else(|| TargetSet::new(dev, w, h));
+        let (colour, ids, depth_out, depth) = (&set.colour, &set.ids, &set.depth_out, &set.depth);
 
         let vp = mat(&camera.view_proj());
         let cam_pos = camera.pose.translation.vector;
@@ -475,15 +532,8 @@ impl Renderer {
             }
         }
         // Readback: rows padded to 256 bytes (640 x 4 = 2560 is aligned; 224 x 4 = 896 is not).
-        let padded = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let read = |tex: &wgpu::Texture, enc: &mut wgpu::CommandEncoder| {
-            let buf = dev.create_buffer(&wgpu::BufferDescriptor {
-                label: None,
-                size: (padded * h) as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            });
+        let padded = set.padded;
+        for (tex, buf) in [colour, ids, depth_out].into_iter().zip(&set.buffers) {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture: tex,
@@ -492,7 +542,7 @@ impl Renderer {
                     aspect: wgpu::TextureAspect::All,
                 },
                 wgpu::TexelCopyBufferInfo {
-                    buffer: &buf,
+                    buffer: buf,
                     layout: wgpu::TexelCopyBufferLayout {
                         offset: 0,
                         bytes_per_row: Some(padded),
@@ -505,30 +555,30 @@ impl Renderer {
                     depth_or_array_layers: 1,
                 },
             );
-            buf
-        };
-        let bufs = [
-            read(&colour, &mut enc),
-            read(&ids, &mut enc),
-            read(&depth_out, &mut enc),
-        ];
+        }
         self.queue.submit([enc.finish()]);
-        let mut raw: Vec<Vec<u8>> = Vec::new();
-        for b in &bufs {
-            let slice = b.slice(..);
-            let (tx, rx) = std::sync::mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
+        // Map all three, wait once.
+        let (tx, rx) = std::sync::mpsc::channel();
+        for b in &set.buffers {
+            let tx = tx.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
                 let _ = tx.send(r);
             });
-            self.device
-                .poll(wgpu::PollType::Wait {
-                    submission_index: None,
-                    timeout: None,
-                })
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
+        }
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: None,
+            })
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        for _ in &set.buffers {
             rx.recv()
                 .map_err(|e| RenderError::Readback(e.to_string()))?
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
+        }
+        let mut raw: Vec<Vec<u8>> = Vec::new();
+        for b in &set.buffers {
+            let slice = b.slice(..);
             let view = slice
                 .get_mapped_range()
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
@@ -540,6 +590,9 @@ impl Renderer {
             drop(view);
             b.unmap();
             raw.push(out);
+        }
+        if let Ok(mut cache) = self.targets.lock() {
+            cache.insert((w, h), set);
         }
         let rgb = raw[0]
             .chunks_exact(4)
