@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use sinkbench_sim::render::{
-    Annotations, Backend, Camera, Frame, Look, RenderOptions, Renderer, OBJECT_ID0,
+    Annotations, Backend, Camera, Frame, RenderOptions, Renderer, OBJECT_ID0,
 };
 use sinkbench_sim::{SimAssets, SimSettings, World};
 use sinkbench_tasks::{load_tasks, sample_episode};
@@ -53,12 +53,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         },
     )?;
     let camera = Camera::bridge_sink(world.base_pose());
-    let look = Look {
-        counter_colour: ep.appearance.counter_colour,
-        wall_colour: ep.appearance.wall_colour,
-        light_intensity: ep.appearance.light_intensity,
-        light_azimuth: ep.appearance.light_azimuth,
-    };
+    let look = ep.appearance.clone();
     let frame = renderer.render(&assets, &world, &camera, &look)?;
     let objects: Vec<(u32, String)> = world
         .objects()

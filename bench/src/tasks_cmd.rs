@@ -117,7 +117,7 @@ pub fn run(cmd: &TasksCmd) -> Result<()> {
 const TILE: u32 = 128;
 
 fn preview(suite: &std::path::Path, trials: u32, seed: u64, out: &std::path::Path) -> Result<()> {
-    use sinkbench_sim::render::{Camera, Look, RenderOptions, Renderer};
+    use sinkbench_sim::render::{Camera, RenderOptions, Renderer};
     use sinkbench_sim::{SimSettings, World};
     let assets = SimAssets::load_default()?;
     let tasks = load_tasks(suite, &assets)?;
@@ -142,12 +142,7 @@ fn preview(suite: &std::path::Path, trials: u32, seed: u64, out: &std::path::Pat
             let r = renderer
                 .as_ref()
                 .ok_or_else(|| anyhow::anyhow!("no renderer"))?;
-            let look = Look {
-                counter_colour: ep.appearance.counter_colour,
-                wall_colour: ep.appearance.wall_colour,
-                light_intensity: ep.appearance.light_intensity,
-                light_azimuth: ep.appearance.light_azimuth,
-            };
+            let look = ep.appearance.clone();
             let frame = r.render(
                 &assets,
                 &world,

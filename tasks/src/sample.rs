@@ -28,29 +28,8 @@ use crate::spec::Role;
 /// Samples tried per object before the placement is declared infeasible.
 pub const MAX_ATTEMPTS: usize = 300;
 
-/// What the renderer varies per trial (new-scene axis).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Appearance {
-    /// Counter colour, sRGB 0..1.
-    pub counter_colour: [f64; 3],
-    /// Back-wall colour.
-    pub wall_colour: [f64; 3],
-    /// Light intensity (1 = default).
-    pub light_intensity: f64,
-    /// Light azimuth (degrees).
-    pub light_azimuth: f64,
-}
-
-impl Default for Appearance {
-    fn default() -> Self {
-        Self {
-            counter_colour: [0.76, 0.60, 0.42],
-            wall_colour: [0.85, 0.85, 0.82],
-            light_intensity: 1.0,
-            light_azimuth: 30.0,
-        }
-    }
-}
+/// What the renderer varies per trial (new-scene axis): the renderer's own look.
+pub use sinkbench_sim::render::Look as Appearance;
 
 /// One trial of a task, ready to simulate.
 #[derive(Clone, Debug)]
