@@ -181,3 +181,64 @@ fn forcing_a_backend_without_an_adapter_is_a_clear_error_or_works() {
         }
     }
 }
+
+/// Compares a 256x256 view with tests/golden/NAME.png within a perceptual tolerance; on
+/// failure writes NAME-actual.png and NAME-difference.png under target/golden/. With
+/// SINKBENCH_BLESS=1 it (re)writes the golden image instead.
+fn assert_golden(name: &str, rgb: &image::RgbImage) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden");
+    let golden_path = dir.join(format!("{name}.png"));
+    if std::env::var_os("SINKBENCH_BLESS").is_some() {
+        rgb.save(&golden_path).unwrap();
+        return;
+    }
+    let golden = image::open(&golden_path)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}; bless it with SINKBENCH_BLESS=1",
+                golden_path.display()
+            )
+        })
+        .to_rgb8();
+    assert_eq!(golden.dimensions(), rgb.dimensions());
+    let mut diff = image::RgbImage::new(rgb.width(), rgb.height());
+    let (mut off, mut sum) = (0usize, 0f64);
+    for (x, y, p) in rgb.enumerate_pixels() {
+        let g = golden.get_pixel(x, y);
+        let d = (0..3)
+            .map(|c| (p[c] as i32 - g[c] as i32).unsigned_abs())
+            .max()
+            .unwrap_or(0);
+        sum += d as f64;
+        if d > 24 {
+            off += 1;
+        }
+        diff.put_pixel(x, y, image::Rgb([(d * 4).min(255) as u8; 3]));
+    }
+    let n = (rgb.width() * rgb.height()) as f64;
+    let (frac, mean) = (off as f64 / n, sum / n);
+    if frac > 0.01 || mean > 2.0 {
+        let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/golden");
+        std::fs::create_dir_all(&out).unwrap();
+        rgb.save(out.join(format!("{name}-actual.png"))).unwrap();
+        diff.save(out.join(format!("{name}-difference.png")))
+            .unwrap();
+        panic!(
+            "{name}: {:.2}% of pixels differ by more than 24 levels, mean difference {mean:.2}; see {}",
+            frac * 100.0,
+            out.display()
+        );
+    }
+}
+
+#[test]
+fn golden_sink_view_matches_within_tolerance() {
+    let w = world();
+    let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
+    let cam = Camera::bridge_sink(w.base_pose()).scaled(256, 256);
+    let f = r
+        .render_with(assets(), &w, &cam, &Look::default(), false)
+        .unwrap();
+    let img = image::RgbImage::from_raw(f.width, f.height, f.rgb).unwrap();
+    assert_golden("sink_view", &img);
+}
