@@ -12,6 +12,15 @@ pub const ROBOT_BASE_POSITION: [f64; 3] = [0.127, 0.06, 0.85];
 /// Robot base yaw in the world: quaternion wxyz [0, 0, 0, 1] is a half turn about z, so the
 /// robot faces the world's -x.
 pub const ROBOT_BASE_YAW: f64 = std::f64::consts::PI;
+/// The robot base's pose in the world, from [`ROBOT_BASE_POSITION`] and [`ROBOT_BASE_YAW`].
+pub fn robot_base_pose() -> nalgebra::Isometry3<f64> {
+    let [x, y, z] = ROBOT_BASE_POSITION;
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(x, y, z),
+        nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), ROBOT_BASE_YAW),
+    )
+}
+
 /// Initial joint configuration of the Bridge sink setup (6 arm joints, 2 fingers).
 pub const SINK_INIT_QPOS: [f64; 8] = [
     -0.2600599,

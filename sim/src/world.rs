@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rapier3d::prelude::*;
 
 use crate::action::Action;
@@ -79,14 +79,7 @@ impl World {
 
         let fixtures = insert_fixtures(assets, settings, &mut physics.colliders);
 
-        let base_pose = Isometry3::from_parts(
-            Translation3::new(
-                ROBOT_BASE_POSITION[0],
-                ROBOT_BASE_POSITION[1],
-                ROBOT_BASE_POSITION[2],
-            ),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ROBOT_BASE_YAW),
-        );
+        let base_pose = robot_base_pose();
         if let Some(v) = scene.robot_qpos.iter().find(|v| !v.is_finite()) {
             return Err(SimError::Scene(format!(
                 "robot_qpos holds a non-finite value {v}"

@@ -310,19 +310,20 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
                 }],
                 credit,
             };
+            let placed = |p: Predicate| Stage {
+                name: "placed".into(),
+                all: vec![p],
+                credit: 1.0,
+            };
             match name.as_str() {
                 "pick_and_place" => {
                     let (src, tgt) = (need("source", &source)?, need("target", &target)?);
                     vec![
                         picked(&src, 0.03, 0.5),
-                        Stage {
-                            name: "placed".into(),
-                            all: vec![Predicate::On {
-                                object: src,
-                                target: tgt,
-                            }],
-                            credit: 1.0,
-                        },
+                        placed(Predicate::On {
+                            object: src,
+                            target: tgt,
+                        }),
                     ]
                 }
                 "place_in" => {
@@ -330,29 +331,21 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
                     let container = target.unwrap_or_else(|| "sink".into());
                     vec![
                         picked(&src, 0.03, 0.5),
-                        Stage {
-                            name: "placed".into(),
-                            all: vec![Predicate::In {
-                                object: src,
-                                container,
-                            }],
-                            credit: 1.0,
-                        },
+                        placed(Predicate::In {
+                            object: src,
+                            container,
+                        }),
                     ]
                 }
                 "place_next_to" => {
                     let (src, r) = (need("source", &source)?, need("reference", &reference)?);
                     vec![
                         picked(&src, 0.03, 0.5),
-                        Stage {
-                            name: "placed".into(),
-                            all: vec![Predicate::NextTo {
-                                object: src,
-                                reference: r,
-                                max_dist: 0.05,
-                            }],
-                            credit: 1.0,
-                        },
+                        placed(Predicate::NextTo {
+                            object: src,
+                            reference: r,
+                            max_dist: 0.05,
+                        }),
                     ]
                 }
                 "pick" => {

@@ -234,12 +234,8 @@ fn place_one(
                 COUNTER_HEIGHT,
                 None,
             ),
-            StartPlace::Polygon(corners) => {
-                let r = crate::regions::Region {
-                    name: "polygon",
-                    polygon: corners.clone(),
-                    surface: COUNTER_HEIGHT,
-                };
+            StartPlace::Polygon(_) => {
+                let Some(r) = area_of(&o.place) else { continue };
                 let (lo, hi) = r.bounds();
                 let p = [
                     rng.random_range(lo[0]..=hi[0]),
@@ -358,14 +354,7 @@ fn place_one(
 
 /// Whether a top-down grasp at `point` (world) and 8 cm above it are reachable.
 pub fn reachable(assets: &SimAssets, point: Vector3<f64>) -> bool {
-    let base = Isometry3::from_parts(
-        Translation3::new(
-            ROBOT_BASE_POSITION[0],
-            ROBOT_BASE_POSITION[1],
-            ROBOT_BASE_POSITION[2],
-        ),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ROBOT_BASE_YAW),
-    );
+    let base = robot_base_pose();
     let q0: [f64; 6] = std::array::from_fn(|i| SINK_INIT_QPOS[i]);
     [0.0, 0.08].iter().all(|dz| {
         let p = base
