@@ -2,11 +2,14 @@
 //! 10 cm, held for 2 s, and placed on the plate and in the sink, by contact and friction alone.
 
 mod common;
+mod drive;
 
+use anyhow::Result;
 use common::*;
+use drive::*;
 use rayon::prelude::*;
 use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_BASIN_HALF, SINK_RIM};
-use sinkbench_sim::*;
+use sinkbench_sim::{SimSettings, World};
 
 fn graspable() -> Vec<String> {
     assets()

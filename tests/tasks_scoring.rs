@@ -8,7 +8,9 @@ use std::path::Path;
 
 use common::assets;
 use nalgebra::Vector3;
-use sinkbench_sim::pick_place::{top_down, PickPlace, PickPlaceGoal, Stage};
+use sinkbench_bench::drive;
+use sinkbench_policies::expert::motion::{PickPlaceGoal, Stage};
+use sinkbench_sim::math::top_down;
 use sinkbench_sim::scene::COUNTER_HEIGHT;
 use sinkbench_sim::{Action, SimSettings, World};
 use sinkbench_tasks::{load_tasks, sample_episode, Scorer, Task, TrialScore};
@@ -35,12 +37,12 @@ fn world_for(t: &Task) -> World {
 fn run(t: &Task, place: [f64; 3], stop_at: Stage, hold_steps: usize) -> (TrialScore, bool) {
     let mut w = world_for(t);
     let mut scorer = Scorer::new(t, &w).unwrap();
-    let mut pp = PickPlace::new(
+    let mut pp = drive::pick_place(
         &w,
         assets(),
         PickPlaceGoal {
             object: "block".into(),
-            place,
+            place: Some(place),
             lift: 0.08,
             hold: 0.0,
         },
@@ -48,7 +50,7 @@ fn run(t: &Task, place: [f64; 3], stop_at: Stage, hold_steps: usize) -> (TrialSc
     .unwrap();
     let mut early = false;
     let mut last = Action::HOLD_OPEN;
-    while let Some(a) = pp.act(&w).unwrap() {
+    while let Some(a) = drive::next_action(&mut pp, &w).unwrap() {
         if pp.stage() >= stop_at {
             break;
         }

@@ -1,8 +1,9 @@
-//! `sinkbench sim-demo`: the embedded default job until the runner exists.
+//! `sinkbench sim-demo`: one scripted pick and place, printed stage by stage.
 
 use anyhow::{bail, Result};
 use clap::Args;
-use sinkbench_sim::pick_place::{PickPlace, PickPlaceGoal};
+use sinkbench_bench::drive;
+use sinkbench_policies::expert::motion::PickPlaceGoal;
 use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_RIM};
 use sinkbench_sim::{PlacedObject, SceneSpec, SimAssets, SimSettings, World};
 
@@ -56,12 +57,12 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         settings.physics_hz,
         settings.control_hz
     );
-    let mut driver = PickPlace::new(
+    let mut driver = drive::pick_place(
         &world,
         &assets,
         PickPlaceGoal {
             object: args.object.clone(),
-            place,
+            place: Some(place),
             lift: 0.10,
             hold: 1.0,
         },
@@ -70,7 +71,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let mut physics_s = 0.0;
     let mut stage = driver.stage();
     let mut max_z = start.z;
-    while let Some(action) = driver.act(&world)? {
+    while let Some(action) = drive::next_action(&mut driver, &world)? {
         let info = world.step(&action)?;
         physics_s += info.timings.physics;
         let p = world.object_pose(&args.object)?.translation.vector;

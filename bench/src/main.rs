@@ -1,10 +1,11 @@
-//! The `sinkbench` command line. Until the evaluation runner exists its main job is `sim-demo`:
-//! a scripted pick and place through the Bridge 7-D controller, printed stage by stage.
+//! The `sinkbench` command line. Its main job, with no arguments, is `eval`: the default policy
+//! (the scripted expert) on all three suites, 10 trials per task, into results/.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod eval_cmd;
 mod render_cmd;
 mod tasks_cmd;
 
@@ -21,6 +22,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Evaluate a policy on task suites: trials in parallel, results in results/RUN.
+    Eval(eval_cmd::EvalArgs),
+    /// Compare two runs trial by trial (paired by seed), with a verdict per task and axis.
+    Compare(eval_cmd::CompareArgs),
+    /// Join the outputs of `eval --shard` runs.
+    Merge(eval_cmd::MergeArgs),
+    /// Tables for one or several runs side by side.
+    Report(eval_cmd::ReportArgs),
     /// Pick an object from the counter and put it on the plate or in the sink, and report.
     SimDemo(demo::DemoArgs),
     /// Render the policy's view of a sampled episode, with depth, segmentation and truth.
@@ -34,8 +43,12 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli
         .command
-        .unwrap_or(Command::SimDemo(demo::DemoArgs::default()))
+        .unwrap_or(Command::Eval(eval_cmd::EvalArgs::default()))
     {
+        Command::Eval(args) => eval_cmd::run(&args),
+        Command::Compare(args) => eval_cmd::compare(&args),
+        Command::Merge(args) => eval_cmd::merge(&args),
+        Command::Report(args) => eval_cmd::report(&args),
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),
         Command::Render(args) => render_cmd::run(&args),

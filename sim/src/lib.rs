@@ -12,7 +12,6 @@ pub mod catalog;
 pub mod controller;
 pub mod error;
 pub mod math;
-pub mod pick_place;
 pub mod render;
 pub mod robot;
 pub mod scene;

@@ -19,6 +19,14 @@ pub fn rotation_to_euler(q: &UnitQuaternion<f64>) -> [f64; 3] {
     [r, p, y]
 }
 
+/// Top-down gripper (fingers pointing at -z) with the given yaw, at `p` (base frame).
+pub fn top_down(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(p),
+        euler_to_rotation(0.0, std::f64::consts::FRAC_PI_2, yaw),
+    )
+}
+
 /// A glam pose as a nalgebra isometry.
 pub fn pose_to_iso(p: &Pose) -> Isometry3<f64> {
     let t = p.translation;

@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::parry::query;
 use rapier3d::prelude::{Pose, SharedShape, Vector};
 use sinkbench_sim::math::iso_to_pose;
-use sinkbench_sim::pick_place::top_down;
+use sinkbench_sim::math::top_down;
 use sinkbench_sim::scene::*;
 use sinkbench_sim::{PlacedObject, SceneSpec, SimAssets};
 

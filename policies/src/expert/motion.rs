@@ -1,18 +1,43 @@
-//! A scripted pick-and-place driver that acts only through Bridge 7-D delta actions.
+//! The expert's motion layer: one pick and place, acting only through Bridge 7-D deltas.
 //!
-//! It is what `sinkbench sim-demo` and the physics tests use to prove that grasps hold by
-//! contact and friction: it reads the true object pose once per control step, like a privileged
-//! policy, and commands end-effector deltas clipped to the bridge_orig q01..q99 box, exactly the
-//! range a learned Bridge policy acts in. The object is never moved by anything but the fingers.
-//! (The full scripted expert with reasoning belongs to the policies crate.)
+//! It reads the true object state once per control step from the privileged observation and
+//! commands end-effector deltas clipped to the bridge_orig q01..q99 box, exactly the range a
+//! learned Bridge policy acts in. The object is never moved by anything but the fingers. The
+//! physics tests use it to prove that grasps hold by contact and friction.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::action::{Action, BRIDGE_Q01, BRIDGE_Q99};
-use crate::assets::{Grasp, SimAssets};
-use crate::error::{Result, SimError};
-use crate::math::{euler_to_rotation, rotation_to_euler};
-use crate::world::World;
+use crate::error::{PolicyError, Result};
+use crate::geometry::{euler_to_rotation, rotation_to_euler};
+use crate::observation::{Privileged, Proprio};
+use crate::openvla::BRIDGE_ORIG;
+
+use super::plan::GraspHint;
+
+/// What the motion layer reads each step: the robot's state and the true object states.
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    /// Proprioception (end-effector pose in the base frame).
+    pub proprio: &'a Proprio,
+    /// Privileged state.
+    pub state: &'a Privileged,
+}
+
+impl View<'_> {
+    fn ee_pose(&self) -> Isometry3<f64> {
+        self.proprio.ee_pose
+    }
+    fn base_pose(&self) -> &Isometry3<f64> {
+        &self.state.base_pose
+    }
+    fn object_pose(&self, name: &str) -> Result<Isometry3<f64>> {
+        Ok(self.state.object(name)?.pose)
+    }
+    fn object_aabb(&self, name: &str) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        let o = self.state.object(name)?;
+        Ok((o.aabb_lo, o.aabb_hi))
+    }
+}
 
 /// Height of the fingertips below `ee_gripper_link` plus a clearance over the support (m):
 /// the fingertip is 15.6 mm beyond the end-effector point, and stops 3.4 mm above the surface.
@@ -64,8 +89,9 @@ pub enum Stage {
 pub struct PickPlaceGoal {
     /// Instance name of the object to pick.
     pub object: String,
-    /// World position over which to release: x, y, and the height of the surface it goes on.
-    pub place: [f64; 3],
+    /// World position over which to release: x, y, and the height of the surface it goes on;
+    /// None to lift the object and hold it until the episode ends.
+    pub place: Option<[f64; 3]>,
     /// How high to lift above the grasp (m).
     pub lift: f64,
     /// How long to hold after lifting (s).
@@ -76,7 +102,7 @@ pub struct PickPlaceGoal {
 #[derive(Clone, Debug)]
 pub struct PickPlace {
     goal: PickPlaceGoal,
-    grasp: Grasp,
+    grasp: GraspHint,
     stage: Stage,
     steps_in_stage: usize,
     /// Base-frame gripper yaw chosen for the grasp.
@@ -93,24 +119,13 @@ pub struct PickPlace {
 }
 
 impl PickPlace {
-    /// Plans a pick and place of `goal.object` in `world`.
-    pub fn new(world: &World, assets: &SimAssets, goal: PickPlaceGoal) -> Result<Self> {
-        let inst = world
-            .objects()
-            .iter()
-            .find(|o| o.name == goal.object)
-            .ok_or_else(|| SimError::UnknownObject {
-                id: goal.object.clone(),
-                hint: String::new(),
-            })?;
-        let model = assets.object(&inst.id)?;
-        let grasp = model.grasp().ok_or_else(|| {
-            SimError::Scene(format!(
-                "object `{}` has no grasp hint: it does not fit the gripper",
-                inst.id
-            ))
-        })?;
-        let hold_steps = (goal.hold * world.settings().control_hz).round() as usize;
+    /// Plans a pick and place of `goal.object`, grasped as `grasp` says, at `control_hz`.
+    pub fn new(grasp: GraspHint, control_hz: f64, goal: PickPlaceGoal) -> Result<Self> {
+        let hold_steps = if goal.place.is_none() {
+            usize::MAX
+        } else {
+            (goal.hold * control_hz).round() as usize
+        };
         Ok(Self {
             goal,
             grasp,
@@ -130,8 +145,13 @@ impl PickPlace {
         self.stage
     }
 
+    /// The object it moves.
+    pub fn object(&self) -> &str {
+        &self.goal.object
+    }
+
     /// The next action, or None when done.
-    pub fn act(&mut self, world: &World) -> Result<Option<Action>> {
+    pub fn act(&mut self, world: View<'_>) -> Result<Option<[f64; 7]>> {
         loop {
             let before = self.stage;
             let action = self.act_in_stage(world)?;
@@ -157,7 +177,7 @@ impl PickPlace {
         self.target = None;
     }
 
-    fn act_in_stage(&mut self, world: &World) -> Result<Option<Action>> {
+    fn act_in_stage(&mut self, world: View<'_>) -> Result<Option<[f64; 7]>> {
         let base = *world.base_pose();
         let to_base = |p: Vector3<f64>| base.inverse_transform_point(&p.into()).coords;
         let open = !matches!(
@@ -174,18 +194,14 @@ impl PickPlace {
                     self.advance();
                     return Ok(None);
                 }
-                Ok(Some(Action::EeDelta([
-                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper,
-                ])))
+                Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper]))
             }
             Stage::Hold => {
                 if self.steps_in_stage > self.hold_steps {
                     self.advance();
                     return Ok(None);
                 }
-                Ok(Some(Action::EeDelta([
-                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper,
-                ])))
+                Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper]))
             }
             _ => {
                 // Approach and descent follow the object (a toy may still be rolling); the
@@ -211,7 +227,7 @@ impl PickPlace {
     /// The base-frame end-effector target of the current stage.
     fn waypoint(
         &mut self,
-        world: &World,
+        world: View<'_>,
         to_base: &dyn Fn(Vector3<f64>) -> Vector3<f64>,
     ) -> Result<Isometry3<f64>> {
         let ee = world.ee_pose();
@@ -270,7 +286,10 @@ impl PickPlace {
                 if self.stage == Stage::Carry {
                     self.carry_offset = (obj - ee_world).xy();
                 }
-                let [x, y, surface] = self.goal.place;
+                let [x, y, surface] = self
+                    .goal
+                    .place
+                    .ok_or_else(|| PolicyError::Plan("a hold has no place to carry to".into()))?;
                 let (x, y) = (x - self.carry_offset.x, y - self.carry_offset.y);
                 // The held toy's current lowest point, not the one at the grasp: it may have
                 // turned in the fingers.
@@ -310,7 +329,7 @@ fn nearest_mod_pi(angle: f64, reference: f64) -> f64 {
 }
 
 /// The Bridge delta action moving `from` toward `to`, scaled to stay inside q01..q99.
-pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) -> Action {
+pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) -> [f64; 7] {
     let dp = to.translation.vector - from.translation.vector;
     let dr = rotation_to_euler(&(to.rotation * from.rotation.inverse()));
     let mut a = [dp.x, dp.y, dp.z, dr[0], dr[1], dr[2]];
@@ -319,9 +338,9 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
         let mut s: f64 = 1.0;
         for i in range.clone() {
             let lim = if a[i] >= 0.0 {
-                BRIDGE_Q99[i]
+                BRIDGE_ORIG.q99[i]
             } else {
-                -BRIDGE_Q01[i]
+                -BRIDGE_ORIG.q01[i]
             };
             if a[i].abs() > lim {
                 s = s.min(lim / a[i].abs());
@@ -331,5 +350,5 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
             *v *= s;
         }
     }
-    Action::EeDelta([a[0], a[1], a[2], a[3], a[4], a[5], gripper])
+    [a[0], a[1], a[2], a[3], a[4], a[5], gripper]
 }

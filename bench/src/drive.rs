@@ -1,0 +1,36 @@
+//! Driving a [`World`] directly with the expert's motion layer, without the trial loop: what
+//! `sinkbench sim-demo` and the physics tests use to move a toy by contact and friction alone.
+
+use anyhow::{anyhow, Result};
+use sinkbench_policies::expert::motion::{PickPlace, PickPlaceGoal, View};
+use sinkbench_sim::{Action, SimAssets, World};
+
+use crate::observe::{grasp_hint, privileged, proprio};
+
+/// A pick and place of `goal.object` planned for `world`.
+pub fn pick_place(world: &World, assets: &SimAssets, goal: PickPlaceGoal) -> Result<PickPlace> {
+    let inst = world
+        .objects()
+        .iter()
+        .find(|o| o.name == goal.object)
+        .ok_or_else(|| anyhow!("object `{}` is not in the scene", goal.object))?;
+    let grasp = grasp_hint(assets.object(&inst.id)?).ok_or_else(|| {
+        anyhow!(
+            "object `{}` has no grasp hint: it does not fit the gripper",
+            inst.id
+        )
+    })?;
+    Ok(PickPlace::new(grasp, world.settings().control_hz, goal)?)
+}
+
+/// The driver's next action in `world`, or None when it is done.
+pub fn next_action(pp: &mut PickPlace, world: &World) -> Result<Option<Action>> {
+    let p = proprio(world);
+    let s = privileged(world)?;
+    Ok(pp
+        .act(View {
+            proprio: &p,
+            state: &s,
+        })?
+        .map(Action::EeDelta))
+}

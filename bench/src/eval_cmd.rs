@@ -1,0 +1,343 @@
+//! `sinkbench eval`, `compare`, `merge` and `report`: the command-line face of the runner.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use sinkbench_bench::compare::{compare_runs, render, Verdict};
+use sinkbench_bench::policy_spec::PolicySpec;
+use sinkbench_bench::results::rows::{read_rows, write_rows, TrialRow};
+use sinkbench_bench::results::summary;
+use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
+use sinkbench_bench::trial::{RenderMode, TrialConfig};
+use sinkbench_sim::render::Backend;
+use sinkbench_sim::SimAssets;
+use sinkbench_tasks::spec::Reference;
+
+/// Options of `sinkbench eval`.
+#[derive(Args, Debug, Clone)]
+pub struct EvalArgs {
+    /// Suite file or folder (repeatable); default: the three suites under tasks/.
+    #[arg(long = "suite")]
+    pub suites: Vec<PathBuf>,
+    /// Only tasks whose id matches (repeatable, globs allowed).
+    #[arg(long = "task")]
+    pub tasks: Vec<String>,
+    /// Policy: scripted, zero, random, replay, remote (openvla, ecot, ecot-gt, rad: issue 7).
+    #[arg(long, default_value = "scripted")]
+    pub policy: String,
+    /// Checkpoint (a replay file for `replay`).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Policy server URL for `remote` (repeatable; trials are spread over them).
+    #[arg(long = "url")]
+    pub urls: Vec<String>,
+    /// Seconds a remote policy may take per step before the try fails.
+    #[arg(long, default_value_t = 30.0)]
+    pub timeout: f64,
+    /// Trials per task.
+    #[arg(long, default_value_t = 10)]
+    pub trials: u32,
+    /// Run seed: the trial layouts follow from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Trials run at once (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder (default results/<policy>-seed<seed>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Finish a run in --out, skipping the trials it holds.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run shard i of n (`--shard 0/4`); join shards with `sinkbench merge`.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(u32, u32)>,
+    /// Do not write steps.jsonl.
+    #[arg(long)]
+    pub no_steps: bool,
+    /// When to render: auto (when the policy looks or reasons), always, never.
+    #[arg(long, default_value = "auto")]
+    pub render: RenderMode,
+    /// Graphics backend: auto, vulkan or gl.
+    #[arg(long, default_value = "auto")]
+    pub backend: Backend,
+}
+
+impl Default for EvalArgs {
+    fn default() -> Self {
+        Self {
+            suites: Vec::new(),
+            tasks: Vec::new(),
+            policy: "scripted".into(),
+            checkpoint: None,
+            urls: Vec::new(),
+            timeout: 30.0,
+            trials: 10,
+            seed: 0,
+            jobs: None,
+            out: None,
+            // The main job with no arguments finishes (or leaves alone) its previous run.
+            resume: true,
+            shard: None,
+            no_steps: false,
+            render: RenderMode::Auto,
+            backend: Backend::Auto,
+        }
+    }
+}
+
+fn parse_shard(s: &str) -> Result<(u32, u32), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`{s}` is not i/n (e.g. 0/4)"))?;
+    let (i, n): (u32, u32) = (
+        i.trim()
+            .parse()
+            .map_err(|_| format!("bad shard index `{i}`"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("bad shard count `{n}`"))?,
+    );
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: it needs 0 <= i < n"));
+    }
+    Ok((i, n))
+}
+
+fn default_suites() -> Vec<PathBuf> {
+    let dir = sinkbench_tasks::default_dir();
+    ["compositional.yaml", "new_object.yaml", "new_scene.yaml"]
+        .iter()
+        .map(|f| dir.join(f))
+        .collect()
+}
+
+/// Runs `sinkbench eval`; exits non-zero when a trial failed.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let assets = SimAssets::load_default()?;
+    let spec = PolicySpec::new(
+        &args.policy,
+        args.checkpoint.as_ref(),
+        &args.urls,
+        args.timeout,
+    )?;
+    let suites = if args.suites.is_empty() {
+        default_suites()
+    } else {
+        args.suites.clone()
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        let mut name = format!("{}-seed{}", args.policy, args.seed);
+        if let Some((i, n)) = args.shard {
+            name.push_str(&format!("-shard{i}of{n}"));
+        }
+        PathBuf::from("results").join(name)
+    });
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let opts = EvalOptions {
+        suites,
+        tasks: args.tasks.clone(),
+        trials: args.trials,
+        seed: args.seed,
+        jobs,
+        out: out.clone(),
+        resume: args.resume,
+        shard: args.shard,
+        trial: TrialConfig {
+            render: args.render,
+            backend: args.backend,
+            keep_steps: !args.no_steps,
+            ..Default::default()
+        },
+        args: std::env::args().collect(),
+    };
+    let report = evaluate(&opts, &spec, &assets)?;
+    print!("{}", std::fs::read_to_string(out.join("summary.md"))?);
+    let t = |f: fn(&TrialRow) -> f64| report.rows.iter().map(f).sum::<f64>();
+    let steps: f64 = report
+        .rows
+        .iter()
+        .map(|r| r.steps as f64)
+        .sum::<f64>()
+        .max(1.0);
+    println!(
+        "\n{} trials ({} run now, {} already done) -> {}\nper control step: physics {:.1} ms, render {:.1} ms, policy {:.1} ms, scoring {:.1} ms",
+        report.rows.len(),
+        report.ran,
+        report.skipped,
+        out.display(),
+        t(|r| r.sim_s) * 1e3 / steps,
+        t(|r| r.render_s) * 1e3 / steps,
+        t(|r| r.policy_s) * 1e3 / steps,
+        t(|r| r.score_s) * 1e3 / steps,
+    );
+    if report.failed > 0 {
+        let first = report
+            .rows
+            .iter()
+            .find(|r| r.failed())
+            .map(|r| r.termination.clone())
+            .unwrap_or_default();
+        bail!(
+            "{} of {} trials failed (first: {first}); see {}",
+            report.failed,
+            report.rows.len(),
+            out.join("trials.csv").display()
+        );
+    }
+    Ok(())
+}
+
+/// Options of `sinkbench compare`.
+#[derive(Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// The baseline run folder.
+    pub a: PathBuf,
+    /// The new run folder.
+    pub b: PathBuf,
+    /// Exit non-zero when B is significantly worse anywhere.
+    #[arg(long)]
+    pub fail_on_regression: bool,
+    /// Change in score you want to be able to detect; smaller tests warn.
+    #[arg(long, default_value_t = 0.3)]
+    pub min_effect: f64,
+}
+
+/// Runs `sinkbench compare`.
+pub fn compare(args: &CompareArgs) -> Result<()> {
+    let a = read_rows(&args.a.join("trials.csv"))?;
+    let b = read_rows(&args.b.join("trials.csv"))?;
+    if a.is_empty() || b.is_empty() {
+        bail!("both runs need a trials.csv with trials");
+    }
+    let cmp = compare_runs(&a, &b);
+    if cmp.last().map(|c| c.n).unwrap_or(0) == 0 {
+        bail!("the runs share no (task, trial, seed)\nhint: compare runs made with the same --seed and tasks");
+    }
+    print!("{}", render(&cmp, args.min_effect));
+    let regressed: Vec<&str> = cmp
+        .iter()
+        .filter(|c| c.verdict == Verdict::Regressed)
+        .map(|c| c.name.as_str())
+        .collect();
+    if args.fail_on_regression && !regressed.is_empty() {
+        bail!("regressed: {}", regressed.join(", "));
+    }
+    Ok(())
+}
+
+/// Options of `sinkbench merge`.
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// Output run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Shard run folders.
+    pub shards: Vec<PathBuf>,
+}
+
+/// Joins shard outputs into one run.
+pub fn merge(args: &MergeArgs) -> Result<()> {
+    let assets = SimAssets::load_default()?;
+    let mut rows: Vec<TrialRow> = Vec::new();
+    let mut steps = String::new();
+    for s in &args.shards {
+        for r in read_rows(&s.join("trials.csv"))? {
+            match rows.iter().find(|x| x.key() == r.key()) {
+                Some(x) if x.seed != r.seed || x.policy != r.policy => bail!(
+                    "{} trial {} differs between shards (seed or policy)",
+                    r.task,
+                    r.trial
+                ),
+                Some(_) => {}
+                None => rows.push(r),
+            }
+        }
+        if let Ok(t) = std::fs::read_to_string(s.join("steps.jsonl")) {
+            steps.push_str(&t);
+        }
+    }
+    if rows.is_empty() {
+        bail!("no trials in {} shards", args.shards.len());
+    }
+    let tasks = select_tasks(&default_suites(), &[], &assets)?;
+    let pos = |r: &TrialRow| {
+        (
+            tasks
+                .iter()
+                .position(|t| t.id == r.task)
+                .unwrap_or(usize::MAX),
+            r.trial,
+        )
+    };
+    rows.sort_by_key(pos);
+    std::fs::create_dir_all(&args.out)?;
+    write_rows(&args.out.join("trials.csv"), &rows)?;
+    if !steps.is_empty() {
+        std::fs::write(args.out.join("steps.jsonl"), steps)?;
+    }
+    summary::write(&args.out, &rows, &tasks)?;
+    if let Some(first) = args.shards.first() {
+        if let Ok(m) = std::fs::read_to_string(first.join("manifest.json")) {
+            let mut v: serde_json::Value = serde_json::from_str(&m)?;
+            v["shard"] = serde_json::json!(format!("merged from {}", args.shards.len()));
+            v["n_trials"] = serde_json::json!(rows.len());
+            std::fs::write(
+                args.out.join("manifest.json"),
+                serde_json::to_string_pretty(&v)?,
+            )?;
+        }
+    }
+    println!(
+        "merged {} trials from {} shards into {}",
+        rows.len(),
+        args.shards.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Options of `sinkbench report`.
+#[derive(Args, Debug, Clone)]
+pub struct ReportArgs {
+    /// Run folders, one column each.
+    pub runs: Vec<PathBuf>,
+    /// Where to write report.md and the plots (default: the first run).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Tables (and plots) for several runs side by side.
+pub fn report(args: &ReportArgs) -> Result<()> {
+    if args.runs.is_empty() {
+        bail!("name at least one run folder");
+    }
+    let assets = SimAssets::load_default()?;
+    let mut runs = Vec::new();
+    for r in &args.runs {
+        let rows = read_rows(&r.join("trials.csv"))?;
+        let label = r
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into());
+        runs.push((label, rows));
+    }
+    let tasks = select_tasks(&default_suites(), &[], &assets)?;
+    let refs: BTreeMap<String, Reference> = tasks
+        .iter()
+        .filter_map(|t| t.reference.clone().map(|r| (t.id.clone(), r)))
+        .collect();
+    let md = summary::markdown(&runs, &refs);
+    let out = args.out.clone().unwrap_or_else(|| args.runs[0].clone());
+    std::fs::create_dir_all(&out)?;
+    std::fs::write(out.join("report.md"), &md)
+        .with_context(|| format!("writing {}", out.display()))?;
+    print!("{md}");
+    Ok(())
+}

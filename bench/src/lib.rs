@@ -1,0 +1,16 @@
+//! sinkbench's runner: the evaluation loop and everything a run writes.
+//!
+//! Where it sits in the data flow: it loads task suites, builds a world per trial, renders it
+//! into plain observations for a policy ([`observe`]), applies the policy's actions, scores the
+//! trial ([`trial`]), runs trials in parallel and writes results ([`runner`], [`results`]),
+//! and compares runs ([`compare`], [`stats`]). It is the only crate that writes files.
+
+pub mod compare;
+pub mod drive;
+pub mod observe;
+pub mod plan;
+pub mod policy_spec;
+pub mod results;
+pub mod runner;
+pub mod stats;
+pub mod trial;

@@ -1,0 +1,128 @@
+//! From the simulator to the policy: builds the plain [`Observation`] a policy sees from a
+//! [`World`] and, when rendered, a [`Frame`] with its ground truth. The only place that knows
+//! both the simulator's and the policies' types.
+
+use anyhow::Result;
+use sinkbench_policies::expert::GraspHint;
+use sinkbench_policies::observation::{ObjectState, TruthBox};
+use sinkbench_policies::{CameraImage, FrameTruth, Observation, Privileged, Proprio};
+use sinkbench_sim::assets::ObjectModel;
+use sinkbench_sim::render::{Annotations, Camera, Frame, OBJECT_ID0};
+use sinkbench_sim::{SimAssets, World};
+
+/// Finger-pad gap when fully open (m): the WidowX's 0.037 m per finger, pads 0.011 m in.
+const OPEN_GAP: f64 = 0.052;
+
+/// The robot's own state.
+pub fn proprio(world: &World) -> Proprio {
+    Proprio {
+        ee_pose: world.ee_pose(),
+        gripper: (world.gripper_gap() / OPEN_GAP).clamp(0.0, 1.0),
+    }
+}
+
+/// The true state of every object, world frame.
+pub fn privileged(world: &World) -> Result<Privileged> {
+    let mut objects = Vec::new();
+    for o in world.objects() {
+        let (lo, hi) = world.object_aabb(&o.name)?;
+        objects.push(ObjectState {
+            name: o.name.clone(),
+            pose: world.object_pose(&o.name)?,
+            aabb_lo: lo,
+            aabb_hi: hi,
+            grasped: world.finger_contacts(&o.name)? == [true, true],
+        });
+    }
+    Ok(Privileged {
+        base_pose: *world.base_pose(),
+        objects,
+        truth: None,
+    })
+}
+
+/// What a person calls a catalog object: its catalog name without the article.
+pub fn label(assets: &SimAssets, id: &str) -> String {
+    assets
+        .catalog
+        .get(id)
+        .map(|e| e.name.trim_start_matches("the ").to_string())
+        .unwrap_or_else(|_| id.replace('_', " "))
+}
+
+/// The catalog's grasp hint in the policies' terms.
+pub fn grasp_hint(model: &ObjectModel) -> Option<GraspHint> {
+    model.grasp().map(|g| GraspHint {
+        point: g.point,
+        yaw: g.yaw,
+        width: g.width,
+        rest: g.rest,
+    })
+}
+
+/// The renderer's truth in ECoT's 256x256 frame.
+pub fn frame_truth(
+    assets: &SimAssets,
+    world: &World,
+    frame: &Frame,
+    camera: &Camera,
+) -> FrameTruth {
+    let ids: Vec<(u32, String)> = world
+        .objects()
+        .iter()
+        .enumerate()
+        .map(|(k, o)| (OBJECT_ID0 + k as u32, o.name.clone()))
+        .collect();
+    let a = Annotations::compute(frame, camera, &world.ee_world_position().into(), &ids, 256);
+    FrameTruth {
+        gripper: a.gripper,
+        objects: a
+            .objects
+            .into_iter()
+            .map(|b| {
+                let id = world
+                    .objects()
+                    .iter()
+                    .find(|o| o.name == b.name)
+                    .map(|o| o.id.clone())
+                    .unwrap_or_default();
+                TruthBox {
+                    label: label(assets, &id),
+                    name: b.name,
+                    bbox: b.bbox,
+                    visible_fraction: b.visible_fraction,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// The primary camera image of a frame rendered at the policy's size.
+pub fn camera_image(frame: &Frame) -> CameraImage {
+    CameraImage {
+        name: "primary".into(),
+        width: frame.width,
+        height: frame.height,
+        rgb: frame.rgb.clone(),
+    }
+}
+
+/// An observation without images (for policies that do not look, and tests).
+pub fn observation(
+    world: &World,
+    step: u32,
+    instruction: &str,
+    with_privileged: bool,
+) -> Result<Observation> {
+    Ok(Observation {
+        step,
+        instruction: instruction.to_string(),
+        images: Vec::new(),
+        proprio: proprio(world),
+        privileged: if with_privileged {
+            Some(privileged(world)?)
+        } else {
+            None
+        },
+    })
+}

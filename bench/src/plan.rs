@@ -1,0 +1,78 @@
+//! From a task's scoring stages to the scripted expert's plan: every placement predicate
+//! (`on`, `in`, `next_to`) becomes a move of its object, in stage order; an object that is only
+//! `lifted` is picked and held.
+
+use anyhow::Result;
+use sinkbench_policies::expert::{Destination, ObjectInfo, PlannedMove, TaskPlan};
+use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_BASIN_FLOOR};
+use sinkbench_sim::{SimAssets, World};
+use sinkbench_tasks::spec::Predicate;
+use sinkbench_tasks::Task;
+
+use crate::observe::{grasp_hint, label};
+
+/// The expert's plan for `task` in `world`.
+pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskPlan> {
+    let mut moves: Vec<PlannedMove> = Vec::new();
+    let mut lifted: Vec<String> = Vec::new();
+    for stage in &task.stages {
+        for p in &stage.all {
+            let (object, to) = match p {
+                Predicate::On { object, target } => (object, Destination::On(target.clone())),
+                Predicate::In { object, container } if container == "sink" => (
+                    object,
+                    Destination::Area {
+                        name: "sink".into(),
+                        centre: SINK_BASIN_CENTER,
+                        floor: SINK_BASIN_FLOOR,
+                    },
+                ),
+                Predicate::In { object, container } => {
+                    (object, Destination::Inside(container.clone()))
+                }
+                Predicate::NextTo {
+                    object,
+                    reference,
+                    max_dist,
+                } => (
+                    object,
+                    Destination::NextTo {
+                        reference: reference.clone(),
+                        max_dist: *max_dist,
+                    },
+                ),
+                Predicate::Lifted { object, .. } | Predicate::Grasped { object } => {
+                    if !lifted.contains(object) {
+                        lifted.push(object.clone());
+                    }
+                    continue;
+                }
+                _ => continue,
+            };
+            match moves.iter_mut().find(|m| &m.object == object) {
+                Some(m) => m.to = to,
+                None => moves.push(PlannedMove {
+                    object: object.clone(),
+                    to,
+                }),
+            }
+        }
+    }
+    for object in lifted {
+        if !moves.iter().any(|m| m.object == object) {
+            moves.push(PlannedMove {
+                object,
+                to: Destination::Hold,
+            });
+        }
+    }
+    let mut objects = Vec::new();
+    for o in world.objects() {
+        objects.push(ObjectInfo {
+            name: o.name.clone(),
+            label: label(assets, &o.id),
+            grasp: grasp_hint(assets.object(&o.id)?),
+        });
+    }
+    Ok(TaskPlan { moves, objects })
+}

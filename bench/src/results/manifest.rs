@@ -1,0 +1,129 @@
+//! manifest.json: what produced a run, so that a number can be traced to its code, tasks,
+//! policy, seeds and adapter.
+
+use std::path::Path;
+use std::time::SystemTime;
+
+use anyhow::Result;
+use serde::Serialize;
+use sinkbench_policies::PolicyId;
+use sinkbench_tasks::Task;
+
+use super::rows::TrialRow;
+use crate::runner::EvalOptions;
+
+/// The manifest.
+#[derive(Clone, Debug, Serialize)]
+pub struct Manifest {
+    /// sinkbench's version.
+    pub sinkbench: String,
+    /// Git commit of the checkout, if known.
+    pub git_commit: Option<String>,
+    /// Whether the checkout had uncommitted changes.
+    pub git_dirty: Option<bool>,
+    /// Versions of the key crates.
+    pub crates: std::collections::BTreeMap<String, String>,
+    /// The graphics adapter that rendered (None when nothing was rendered).
+    pub adapter: Option<String>,
+    /// The policy.
+    pub policy: PolicyId,
+    /// The command line.
+    pub args: Vec<String>,
+    /// Run seed.
+    pub seed: u64,
+    /// Trials per task.
+    pub trials: u32,
+    /// Shard `i/n`, if sharded.
+    pub shard: Option<String>,
+    /// Tasks and their versions.
+    pub tasks: Vec<TaskEntry>,
+    /// Start time (RFC 3339).
+    pub started: String,
+    /// End time, once finished.
+    pub finished: Option<String>,
+    /// Trials in trials.csv at the end.
+    pub n_trials: usize,
+    /// Of which failed.
+    pub failed: usize,
+}
+
+/// A task of the run.
+#[derive(Clone, Debug, Serialize)]
+pub struct TaskEntry {
+    /// Suite.
+    pub suite: String,
+    /// Id.
+    pub id: String,
+    /// Version.
+    pub version: u32,
+}
+
+fn now() -> String {
+    humantime::format_rfc3339_seconds(SystemTime::now()).to_string()
+}
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+impl Manifest {
+    /// A manifest for a run that starts now.
+    pub fn start(opts: &EvalOptions, tasks: &[Task], policy: &PolicyId) -> Self {
+        let crates = [
+            ("rapier3d", "0.36.1"),
+            ("wgpu", "30.0.2"),
+            ("sinkbench-sim", env!("CARGO_PKG_VERSION")),
+            ("sinkbench-tasks", env!("CARGO_PKG_VERSION")),
+            ("sinkbench-policies", env!("CARGO_PKG_VERSION")),
+        ]
+        .into_iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+        Manifest {
+            sinkbench: env!("CARGO_PKG_VERSION").into(),
+            git_commit: git(&["rev-parse", "HEAD"]),
+            git_dirty: git(&["status", "--porcelain"]).map(|s| !s.is_empty()),
+            crates,
+            adapter: None,
+            policy: policy.clone(),
+            args: opts.args.clone(),
+            seed: opts.seed,
+            trials: opts.trials,
+            shard: opts.shard.map(|(i, n)| format!("{i}/{n}")),
+            tasks: tasks
+                .iter()
+                .map(|t| TaskEntry {
+                    suite: t.suite.clone(),
+                    id: t.id.clone(),
+                    version: t.version,
+                })
+                .collect(),
+            started: now(),
+            finished: None,
+            n_trials: 0,
+            failed: 0,
+        }
+    }
+
+    /// Marks the run finished.
+    pub fn finish(&mut self, rows: &[TrialRow]) {
+        self.finished = Some(now());
+        self.n_trials = rows.len();
+        self.failed = rows.iter().filter(|r| r.failed()).count();
+    }
+
+    /// Writes manifest.json.
+    pub fn write(&self, out: &Path) -> Result<()> {
+        let tmp = out.join("manifest.json.tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(self)? + "\n")?;
+        std::fs::rename(tmp, out.join("manifest.json"))?;
+        Ok(())
+    }
+}

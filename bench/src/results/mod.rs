@@ -1,0 +1,6 @@
+//! What a run leaves in results/RUN/: one result struct (the [`rows::TrialRow`]) and its
+//! reporters, one small file per format.
+
+pub mod manifest;
+pub mod rows;
+pub mod summary;

@@ -1,0 +1,213 @@
+//! The scripted expert: a privileged policy that solves the suites' tasks through the same
+//! Bridge 7-D actions a learned policy sends, and reasons in ECoT's format from the truth.
+//!
+//! It is the benchmark's proof of solvability, its source of demonstrations and the reference
+//! for reasoning scores. It plans each [`PlannedMove`] with [`motion::PickPlace`]; its
+//! SUBTASK comes from the state classifier in [`subtask`] that also scores other policies; its
+//! GRIPPER POSITION and VISIBLE OBJECTS are the renderer's truth; its MOVE is the primitive its
+//! own next three steps imply by ECoT's rule.
+
+pub mod motion;
+pub mod plan;
+pub mod subtask;
+
+pub use plan::{Destination, GraspHint, ObjectInfo, PlannedMove, TaskPlan};
+pub use subtask::{SubtaskKind, SubtaskTracker};
+
+use crate::ecot::{classify_movement, NamedBox, Reasoning};
+use crate::error::{PolicyError, Result};
+use crate::observation::Observation;
+use crate::policy::{EpisodeInfo, Policy, PolicyId, Step};
+
+use motion::{PickPlace, PickPlaceGoal, View};
+
+/// Lift above the grasp before carrying (m): clears the sink's rim from inside the basin.
+const LIFT: f64 = 0.10;
+
+/// The scripted expert.
+#[derive(Clone, Debug, Default)]
+pub struct ExpertPolicy {
+    plan: Option<TaskPlan>,
+    instruction: String,
+    control_hz: f64,
+    index: usize,
+    current: Option<PickPlace>,
+    tracker: SubtaskTracker,
+}
+
+impl ExpertPolicy {
+    /// The motion stage of the current move, for tests and logs.
+    pub fn stage(&self) -> Option<motion::Stage> {
+        self.current.as_ref().map(|c| c.stage())
+    }
+
+    fn plan(&self) -> Result<&TaskPlan> {
+        self.plan
+            .as_ref()
+            .ok_or_else(|| PolicyError::Plan("the episode carries no task plan".into()))
+    }
+
+    fn next_action(&mut self, obs: &Observation) -> Result<[f64; 7]> {
+        let state = obs
+            .privileged
+            .as_ref()
+            .ok_or(PolicyError::NeedsPrivileged {
+                policy: "scripted".into(),
+            })?;
+        let view = View {
+            proprio: &obs.proprio,
+            state,
+        };
+        loop {
+            if self.current.is_none() {
+                let plan = self.plan()?;
+                let Some(m) = plan.moves.get(self.index).cloned() else {
+                    return Ok([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+                };
+                let info = plan.object(&m.object)?;
+                let grasp = info.grasp.ok_or_else(|| {
+                    PolicyError::Plan(format!("`{}` does not fit the gripper", m.object))
+                })?;
+                let place = plan::release_point(state, &m.object, &m.to)?;
+                self.current = Some(PickPlace::new(
+                    grasp,
+                    self.control_hz,
+                    PickPlaceGoal {
+                        object: m.object.clone(),
+                        place,
+                        lift: LIFT,
+                        hold: 0.0,
+                    },
+                )?);
+            }
+            let Some(pp) = self.current.as_mut() else {
+                continue;
+            };
+            match pp.act(view)? {
+                Some(a) => return Ok(a),
+                None => {
+                    self.current = None;
+                    self.index += 1;
+                }
+            }
+        }
+    }
+
+    fn reasoning(&mut self, obs: &Observation, action: &[f64; 7]) -> Result<Reasoning> {
+        let plan = self
+            .plan
+            .clone()
+            .ok_or_else(|| PolicyError::Plan("no plan".into()))?;
+        let (index, kind) = self.tracker.update(&plan, obs);
+        let mut steps: Vec<String> = Vec::new();
+        for m in &plan.moves {
+            let o = plan.label(&m.object);
+            steps.push(format!("pick up the {o}"));
+            if m.to != Destination::Hold {
+                steps.push(format!("move the {o} {}", plan.describe(&m.to)));
+                steps.push(format!("release the {o}"));
+            }
+        }
+        let subtask = subtask::subtask_text(&plan, index, kind);
+        let object = plan
+            .moves
+            .get(index)
+            .map(|m| plan.label(&m.object))
+            .unwrap_or_default();
+        let (why_subtask, why_move) = match kind {
+            SubtaskKind::Reach => (
+                format!("The {object} is not in the gripper yet. The robot needs to reach it."),
+                format!("Move the gripper above the {object}."),
+            ),
+            SubtaskKind::Grasp => (
+                format!("The gripper is at the {object}. It needs to close on it."),
+                "Close the gripper around the object.".into(),
+            ),
+            SubtaskKind::Lift => (
+                format!("The {object} is in the gripper. It needs to be lifted."),
+                "Move up.".into(),
+            ),
+            SubtaskKind::Carry | SubtaskKind::Place => (
+                format!("The {object} is held. It needs to go to the target location."),
+                "Move toward the target location.".into(),
+            ),
+            SubtaskKind::Release => (
+                format!("The {object} is at the target location. It needs to be let go."),
+                "Open the gripper.".into(),
+            ),
+            SubtaskKind::Retreat | SubtaskKind::Done => (
+                "The task is complete.".into(),
+                "Move away from the object.".into(),
+            ),
+        };
+        // ECoT labels state t+3 - state t; the expert's next three steps repeat this delta.
+        let mut diff = [0.0; 7];
+        for i in 0..6 {
+            diff[i] = 3.0 * action[i];
+        }
+        diff[6] = action[6] - obs.proprio.gripper.round();
+        let truth = obs.privileged.as_ref().and_then(|p| p.truth.as_ref());
+        Ok(Reasoning {
+            task: Some(self.instruction.to_lowercase()),
+            plan: Some(steps.join(", ")),
+            visible_objects: truth.map(|t| {
+                t.objects
+                    .iter()
+                    .map(|b| NamedBox {
+                        name: b.label.clone(),
+                        bbox: b.bbox,
+                    })
+                    .collect()
+            }),
+            subtask_reasoning: Some(why_subtask),
+            subtask: Some(subtask),
+            move_reasoning: Some(why_move),
+            movement: Some(classify_movement(diff).describe()),
+            gripper: truth.and_then(|t| t.gripper).map(|g| vec![g]),
+        })
+    }
+}
+
+impl Policy for ExpertPolicy {
+    fn id(&self) -> PolicyId {
+        PolicyId {
+            name: "scripted".into(),
+            checkpoint: None,
+        }
+    }
+
+    fn needs_privileged(&self) -> bool {
+        true
+    }
+
+    fn reasons(&self) -> bool {
+        true
+    }
+
+    fn reset(&mut self, ep: &EpisodeInfo) -> Result<()> {
+        let plan = ep
+            .plan
+            .clone()
+            .ok_or_else(|| PolicyError::Plan(format!("task `{}` came without a plan", ep.task)))?;
+        *self = ExpertPolicy {
+            plan: Some(plan),
+            instruction: ep.instruction.clone(),
+            control_hz: ep.control_hz,
+            ..Default::default()
+        };
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &Observation) -> Result<Step> {
+        let action = self.next_action(obs)?;
+        let reasoning = self.reasoning(obs, &action)?;
+        let mut step = Step::action(action);
+        if let Some(stage) = self.stage() {
+            step.info
+                .insert("stage".into(), serde_json::json!(format!("{stage:?}")));
+        }
+        step.raw_text = Some(crate::ecot::format::format_chain(&reasoning));
+        step.reasoning = Some(reasoning);
+        Ok(step)
+    }
+}

@@ -1,0 +1,152 @@
+//! What the scripted expert is told about a task: which object goes where, in order, and how
+//! each object is grasped. The runner derives it from the task's scoring stages; the expert
+//! turns each destination into a release point from the live state.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::error::Result;
+use crate::observation::Privileged;
+
+/// How the gripper closes on an object (from the catalog's grasp hints).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GraspHint {
+    /// Where the fingers close, in the object frame (m).
+    pub point: Vector3<f64>,
+    /// Yaw of the closing direction about the object's z (0 = along the object's y).
+    pub yaw: f64,
+    /// Object width between the pads (m).
+    pub width: f64,
+    /// Rotation from the catalog shape's frame to the object frame (its resting tilt).
+    pub rest: UnitQuaternion<f64>,
+}
+
+/// An object of the task, as the expert knows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectInfo {
+    /// Scene instance name.
+    pub name: String,
+    /// What a person calls it ("the bottle"), for the reasoning text.
+    pub label: String,
+    /// Grasp hint, for objects that fit the gripper.
+    pub grasp: Option<GraspHint>,
+}
+
+/// Where a moved object must end up.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Destination {
+    /// On top of another object.
+    On(String),
+    /// Inside another object (a pot, a basket).
+    Inside(String),
+    /// In a fixed area of the scene (the sink basin): centre, and the height of its floor.
+    Area {
+        /// Name for the reasoning text.
+        name: String,
+        /// Centre (world x, y).
+        centre: [f64; 2],
+        /// Floor height (world z).
+        floor: f64,
+    },
+    /// Beside a reference object, within `max_dist`.
+    NextTo {
+        /// The reference object.
+        reference: String,
+        /// Largest allowed gap (m).
+        max_dist: f64,
+    },
+    /// Lifted and held until the end.
+    Hold,
+}
+
+/// One object moved to one destination.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedMove {
+    /// The object to move.
+    pub object: String,
+    /// Where it goes.
+    pub to: Destination,
+}
+
+/// The whole task as the expert sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskPlan {
+    /// Moves, in order.
+    pub moves: Vec<PlannedMove>,
+    /// Every object of the task.
+    pub objects: Vec<ObjectInfo>,
+}
+
+impl TaskPlan {
+    /// Information on object `name`.
+    pub fn object(&self, name: &str) -> Result<&ObjectInfo> {
+        self.objects
+            .iter()
+            .find(|o| o.name == name)
+            .ok_or_else(|| crate::PolicyError::UnknownObject(name.to_string()))
+    }
+
+    /// The label of object `name`, or its name.
+    pub fn label(&self, name: &str) -> String {
+        self.object(name)
+            .map(|o| o.label.clone())
+            .unwrap_or_else(|_| name.replace('_', " "))
+    }
+
+    /// What a destination is called in the reasoning text ("on the plate").
+    pub fn describe(&self, to: &Destination) -> String {
+        match to {
+            Destination::On(t) => format!("on the {}", self.label(t)),
+            Destination::Inside(c) => format!("in the {}", self.label(c)),
+            Destination::Area { name, .. } => format!("in the {name}"),
+            Destination::NextTo { reference, .. } => {
+                format!("next to the {}", self.label(reference))
+            }
+            Destination::Hold => "up".into(),
+        }
+    }
+}
+
+/// The release point `[x, y, surface height]` of moving `object` to `to`, from the live state;
+/// None for a hold.
+pub fn release_point(
+    state: &Privileged,
+    object: &str,
+    to: &Destination,
+) -> Result<Option<[f64; 3]>> {
+    Ok(match to {
+        Destination::Hold => None,
+        Destination::On(t) => {
+            let o = state.object(t)?;
+            let c = (o.aabb_lo + o.aabb_hi) / 2.0;
+            Some([c.x, c.y, o.aabb_hi.z])
+        }
+        Destination::Inside(t) => {
+            let o = state.object(t)?;
+            let c = (o.aabb_lo + o.aabb_hi) / 2.0;
+            // A container's floor is a few millimetres above its lowest point.
+            Some([c.x, c.y, o.aabb_lo.z + 0.006])
+        }
+        Destination::Area { centre, floor, .. } => Some([centre[0], centre[1], *floor]),
+        Destination::NextTo {
+            reference,
+            max_dist,
+        } => {
+            let r = state.object(reference)?;
+            let m = state.object(object)?;
+            let rc = (r.aabb_lo + r.aabb_hi) / 2.0;
+            let mc = (m.aabb_lo + m.aabb_hi) / 2.0;
+            // Beside the reference, on the side the object comes from, the gap a third of the
+            // allowed distance.
+            let rh = (r.aabb_hi - r.aabb_lo) / 2.0;
+            let mh = (m.aabb_hi - m.aabb_lo) / 2.0;
+            let d = (mc - rc).xy();
+            let gap = max_dist / 3.0;
+            let p = if d.x.abs() * rh.y > d.y.abs() * rh.x {
+                [rc.x + d.x.signum() * (rh.x + mh.x + gap), rc.y]
+            } else {
+                [rc.x, rc.y + d.y.signum() * (rh.y + mh.y + gap)]
+            };
+            Some([p[0], p[1], r.aabb_lo.z])
+        }
+    })
+}

@@ -1,0 +1,310 @@
+//! The evaluation runner: results independent of --jobs, a killed run resumed equals an
+//! uninterrupted one, a failing policy fails only its trials, remote policies lose no trial
+//! under injected faults, and reasoning scores mean what they say.
+
+mod common;
+mod loopback;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::assets;
+use loopback::{serve, Behaviour};
+use sinkbench_bench::policy_spec::PolicySpec;
+use sinkbench_bench::results::rows::{read_rows, TIME_COLUMNS};
+use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
+use sinkbench_bench::trial::{run_trial, RenderMode, TrialConfig};
+use sinkbench_policies::expert::ExpertPolicy;
+use sinkbench_policies::{EpisodeInfo, Observation, Policy, PolicyId, Step};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/tasks")
+        .join(name)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sinkbench-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn options(out: PathBuf, jobs: usize, trials: u32) -> EvalOptions {
+    EvalOptions {
+        suites: vec![fixture("runner.yaml")],
+        tasks: vec![],
+        trials,
+        seed: 3,
+        jobs,
+        out,
+        resume: false,
+        shard: None,
+        trial: TrialConfig {
+            render: RenderMode::Never,
+            ..Default::default()
+        },
+        args: vec![],
+    }
+}
+
+/// trials.csv without its time columns.
+fn timeless(path: &Path) -> String {
+    std::fs::read_to_string(path.join("trials.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let cols: Vec<&str> = l.split(',').collect();
+            cols[..cols.len() - TIME_COLUMNS].join(",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn sorted_lines(path: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn results_are_identical_for_any_number_of_jobs() {
+    let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
+    let (a, b) = (tmp("jobs1"), tmp("jobs2"));
+    let ra = evaluate(&options(a.clone(), 1, 2), &scripted, assets()).unwrap();
+    evaluate(&options(b.clone(), 2, 2), &scripted, assets()).unwrap();
+    assert_eq!(timeless(&a), timeless(&b));
+    assert_eq!(
+        sorted_lines(&a.join("steps.jsonl")),
+        sorted_lines(&b.join("steps.jsonl"))
+    );
+    assert_eq!(ra.rows.len(), 6);
+    // The expert solves these; the trial seeds differ, so the layouts do.
+    for r in &ra.rows {
+        assert_eq!(r.score, 1.0, "{r:?}");
+    }
+    assert_ne!(ra.rows[0].seed, ra.rows[1].seed);
+    assert_eq!(
+        ra.rows[0].termination, "success",
+        "judge: first stops at success"
+    );
+    for f in ["summary.md", "summary.csv", "manifest.json"] {
+        assert!(a.join(f).exists(), "{f}");
+    }
+    // A finished run resumed changes nothing.
+    let before = std::fs::read_to_string(a.join("trials.csv")).unwrap();
+    let mut again = options(a.clone(), 2, 2);
+    again.resume = true;
+    let r = evaluate(&again, &scripted, assets()).unwrap();
+    assert_eq!((r.ran, r.skipped), (0, 6));
+    assert_eq!(
+        std::fs::read_to_string(a.join("trials.csv")).unwrap(),
+        before
+    );
+    // Without --resume an existing run is refused, not overwritten.
+    let e = evaluate(&options(a.clone(), 1, 2), &scripted, assets()).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_results() {
+    let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
+    let whole = tmp("whole");
+    evaluate(&options(whole.clone(), 1, 2), &scripted, assets()).unwrap();
+
+    let killed = tmp("killed");
+    let bin = env!("CARGO_BIN_EXE_sinkbench");
+    let args = |extra: &[&str]| {
+        let mut v: Vec<String> = [
+            "eval",
+            "--suite",
+            fixture("runner.yaml").to_str().unwrap(),
+            "--trials",
+            "2",
+            "--seed",
+            "3",
+            "--jobs",
+            "1",
+            "--render",
+            "never",
+            "--out",
+            killed.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let mut child = Command::new(bin)
+        .args(args(&[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = killed.join("trials.csv");
+    let t0 = Instant::now();
+    while read_rows(&csv).map(|r| r.len()).unwrap_or(0) < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no trial finished");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = read_rows(&csv).unwrap().len();
+    assert!(
+        done < 6,
+        "killed after {done} trials: too late to test a resume"
+    );
+    let status = Command::new(bin)
+        .args(args(&["--resume"]))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert_eq!(timeless(&whole), timeless(&killed));
+    assert_eq!(
+        sorted_lines(&whole.join("steps.jsonl")),
+        sorted_lines(&killed.join("steps.jsonl"))
+    );
+}
+
+fn remote_options(out: PathBuf) -> EvalOptions {
+    EvalOptions {
+        suites: vec![fixture("runner_remote.yaml")],
+        trial: TrialConfig::default(),
+        ..options(out, 1, 2)
+    }
+}
+
+#[test]
+fn a_failing_policy_fails_only_its_trials() {
+    // Requests 5 to 7 (step 1 of the second trial, and its two retries) get a NaN; every
+    // other request is answered.
+    let s = serve(|n| {
+        if (5..=7).contains(&n) {
+            Behaviour::NotFinite
+        } else {
+            Behaviour::Act([0.0; 7])
+        }
+    });
+    let spec = PolicySpec::new("remote", None, std::slice::from_ref(&s.url), 5.0).unwrap();
+    let out = tmp("failing");
+    let r = evaluate(&remote_options(out.clone()), &spec, assets()).unwrap();
+    assert_eq!(r.rows.len(), 6, "no trial lost");
+    assert_eq!(r.failed, 1);
+    let bad: Vec<_> = r.rows.iter().filter(|r| r.failed()).collect();
+    assert!(
+        bad[0].termination.contains("component 1 is NaN"),
+        "{}",
+        bad[0].termination
+    );
+    assert_eq!(bad[0].steps, 1, "failed at its second step");
+    for row in r.rows.iter().filter(|r| !r.failed()) {
+        assert_eq!((row.steps, row.termination.as_str()), (4, "max_steps"));
+    }
+}
+
+#[test]
+fn a_suite_over_flaky_servers_loses_no_trial() {
+    // Two servers: one fails every third request and stalls past the timeout on the tenth;
+    // the other answers. Retries and failover recover every request.
+    let flaky = serve(|n| match n {
+        10 => Behaviour::Stall(Duration::from_secs(4)),
+        n if n % 3 == 0 => Behaviour::Fail,
+        _ => Behaviour::Act([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
+    });
+    let good = serve(|_| {
+        Behaviour::ActWithText(
+            [0.0; 7],
+            "TASK: pick up. MOVE: stop GRIPPER POSITION: [10, 20]",
+        )
+    });
+    let urls = vec![flaky.url.clone(), good.url.clone()];
+    let spec = PolicySpec::new("remote", None, &urls, 1.0).unwrap();
+    let out = tmp("flaky");
+    let mut opts = remote_options(out.clone());
+    opts.jobs = 2;
+    let r = evaluate(&opts, &spec, assets()).unwrap();
+    assert_eq!(r.rows.len(), 6);
+    assert_eq!(
+        r.failed,
+        0,
+        "{:?}",
+        r.rows.iter().map(|r| &r.termination).collect::<Vec<_>>()
+    );
+    assert!(flaky.requests.load(std::sync::atomic::Ordering::SeqCst) > 0);
+    // Reasoning sent with the reply is parsed into steps.jsonl, and scored.
+    let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
+    assert!(steps.contains("\"movement\":\"stop\""));
+    assert!(r.rows.iter().all(|r| r.parse_rate.is_some()));
+}
+
+/// The expert with its gripper point and boxes moved 20 px to the right.
+struct Shifted(ExpertPolicy);
+
+impl Policy for Shifted {
+    fn id(&self) -> PolicyId {
+        PolicyId {
+            name: "shifted".into(),
+            checkpoint: None,
+        }
+    }
+    fn needs_privileged(&self) -> bool {
+        true
+    }
+    fn reasons(&self) -> bool {
+        true
+    }
+    fn reset(&mut self, ep: &EpisodeInfo) -> sinkbench_policies::error::Result<()> {
+        self.0.reset(ep)
+    }
+    fn act(&mut self, obs: &Observation) -> sinkbench_policies::error::Result<Step> {
+        let mut s = self.0.act(obs)?;
+        let r = s.reasoning.as_mut().unwrap();
+        for g in r.gripper.iter_mut().flatten() {
+            g[0] += 20;
+        }
+        for b in r.visible_objects.iter_mut().flatten() {
+            b.bbox[0] += 20;
+            b.bbox[2] += 20;
+        }
+        s.raw_text = None;
+        Ok(s)
+    }
+}
+
+#[test]
+fn reasoning_scores_are_perfect_for_the_expert_and_track_a_shift() {
+    // A suite task whose objects the camera sees: the bottle in front of the sink, the plate in it.
+    let suite = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tasks/compositional.yaml");
+    let tasks = select_tasks(&[suite], &["put_bottle_on_plate".into()], assets()).unwrap();
+    let config = TrialConfig::default();
+    let mut expert = ExpertPolicy::default();
+    let e = run_trial(&tasks[0], assets(), &config, 0, 0, &mut expert).unwrap();
+    let er = e.reasoning.unwrap();
+    assert_eq!(er.parse_rate, 1.0);
+    assert_eq!(er.gripper_error_px, Some(0.0));
+    assert_eq!((er.box_precision, er.box_recall), (Some(1.0), Some(1.0)));
+    assert_eq!(er.subtask_agreement, Some(1.0));
+    assert!(er.move_agreement.unwrap() > 0.5, "{er:?}");
+    // The bottle is about 45 px wide in the policy image: shifted by 20 px its box no longer
+    // overlaps by half; the wider plate's still does.
+    let mut shifted = Shifted(ExpertPolicy::default());
+    let s = run_trial(&tasks[0], assets(), &config, 0, 0, &mut shifted).unwrap();
+    let sr = s.reasoning.unwrap();
+    assert_eq!(sr.gripper_error_px, Some(20.0));
+    assert!(
+        sr.box_recall.unwrap() < 1.0 && sr.box_precision.unwrap() < 1.0,
+        "{sr:?}"
+    );
+    assert_eq!(
+        sr.subtask_agreement,
+        Some(1.0),
+        "the subtask is not shifted"
+    );
+    assert_eq!(s.score.score, e.score.score, "the actions are the expert's");
+}
