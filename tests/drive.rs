@@ -40,6 +40,7 @@ pub fn pick_and_place(
             place: Some(place),
             lift: 0.10,
             hold,
+            clearance: 0.0,
         },
     )?;
     let mut rec = Record {

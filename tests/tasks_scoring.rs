@@ -45,6 +45,7 @@ fn run(t: &Task, place: [f64; 3], stop_at: Stage, hold_steps: usize) -> (TrialSc
             place: Some(place),
             lift: 0.08,
             hold: 0.0,
+            clearance: 0.0,
         },
     )
     .unwrap();

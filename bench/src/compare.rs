@@ -163,3 +163,52 @@ pub fn render(cmp: &[Comparison], min_effect: f64) -> String {
     }
     s
 }
+
+/// The `cargo bench` table: per task `score: [low mean high]` and successes, and against a
+/// baseline the change with its p-value and verdict, as criterion prints timings.
+pub fn bench_table(rows: &[TrialRow], baseline: Option<&[TrialRow]>) -> String {
+    let cells = crate::results::summary::cells(&[("run".to_string(), rows.to_vec())]);
+    let cmp = baseline.map(|b| compare_runs(b, rows));
+    let mut s = String::new();
+    for c in &cells {
+        let label = match c.level.as_str() {
+            "task" => format!("{}/{}", c.axis, c.task),
+            "axis" => format!("{}/all", c.axis),
+            _ => "all".into(),
+        };
+        let successes = (c.success_rate * c.n as f64).round() as usize;
+        let _ = writeln!(
+            s,
+            "{label:<50} score: [{:.3} {:.3} {:.3}]  success {successes}/{}",
+            c.lo, c.mean, c.hi, c.n
+        );
+        let name = if c.level == "task" {
+            &c.task
+        } else if c.level == "axis" {
+            &c.axis
+        } else {
+            "all"
+        };
+        if let Some(line) = cmp
+            .as_ref()
+            .and_then(|v| v.iter().find(|x| x.level == c.level && x.name == name))
+        {
+            let verdict = match line.verdict {
+                Verdict::Improved => "Performance has improved.",
+                Verdict::Regressed => "Performance has regressed.",
+                Verdict::NoChange => "No change in performance detected.",
+            };
+            let _ = writeln!(
+                s,
+                "{:<50} change: [{:+.1}% {:+.1}% {:+.1}%] (p = {:.3})\n{:<50} {verdict}",
+                "",
+                line.change_lo * 100.0,
+                line.change * 100.0,
+                line.change_hi * 100.0,
+                line.p_mcnemar.min(line.p_scores),
+                ""
+            );
+        }
+    }
+    s
+}

@@ -65,6 +65,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             place: Some(place),
             lift: 0.10,
             hold: 1.0,
+            clearance: 0.0,
         },
     )?;
     let wall = std::time::Instant::now();

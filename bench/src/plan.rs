@@ -4,7 +4,9 @@
 
 use anyhow::Result;
 use sinkbench_policies::expert::{Destination, ObjectInfo, PlannedMove, TaskPlan};
-use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_BASIN_FLOOR};
+use sinkbench_sim::scene::{
+    SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_POSITION, SINK_SIZE, STOVE_POSITION, STOVE_SIZE,
+};
 use sinkbench_sim::{SimAssets, World};
 use sinkbench_tasks::spec::Predicate;
 use sinkbench_tasks::Task;
@@ -74,5 +76,24 @@ pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskP
             grasp: grasp_hint(assets.object(&o.id)?),
         });
     }
-    Ok(TaskPlan { moves, objects })
+    Ok(TaskPlan {
+        moves,
+        objects,
+        // The sink's outer rim is the tallest fixture a carry crosses; 2 cm over it.
+        carry_clearance: SINK_POSITION[2] + SINK_SIZE[2] + 0.02,
+        keep_out: vec![
+            footprint(SINK_POSITION, SINK_SIZE),
+            footprint(STOVE_POSITION, STOVE_SIZE),
+        ],
+    })
+}
+
+/// The xy rectangle of a fixture centred at `p` with size `s`.
+fn footprint(p: [f64; 3], s: [f64; 3]) -> [f64; 4] {
+    [
+        p[0] - s[0] / 2.0,
+        p[1] - s[1] / 2.0,
+        p[0] + s[0] / 2.0,
+        p[1] + s[1] / 2.0,
+    ]
 }

@@ -41,6 +41,11 @@ impl ExpertPolicy {
         self.current.as_ref().map(|c| c.stage())
     }
 
+    /// The base-frame end-effector target of the current waypoint.
+    pub fn target(&self) -> Option<nalgebra::Isometry3<f64>> {
+        self.current.as_ref().and_then(|c| c.target())
+    }
+
     fn plan(&self) -> Result<&TaskPlan> {
         self.plan
             .as_ref()
@@ -68,7 +73,8 @@ impl ExpertPolicy {
                 let grasp = info.grasp.ok_or_else(|| {
                     PolicyError::Plan(format!("`{}` does not fit the gripper", m.object))
                 })?;
-                let place = plan::release_point(state, &m.object, &m.to)?;
+                let place = plan::release_point(state, plan, &m.object, &m.to)?;
+                let clearance = plan.carry_clearance;
                 self.current = Some(PickPlace::new(
                     grasp,
                     self.control_hz,
@@ -77,6 +83,7 @@ impl ExpertPolicy {
                         place,
                         lift: LIFT,
                         hold: 0.0,
+                        clearance,
                     },
                 )?);
             }

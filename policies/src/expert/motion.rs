@@ -54,8 +54,22 @@ const RELEASE_DROP: f64 = 0.002;
 const REACH_TOLERANCE: f64 = 0.003;
 /// Orientation tolerance for reaching a waypoint (rad).
 const REACH_ANGLE: f64 = 0.03;
+/// Cosine of the tilt beyond which an object counts as rolled over (30 degrees).
+const ROLLED_COS: f64 = 0.866;
 /// Control steps given to closing or opening the gripper (0.8 s at 5 Hz).
 const GRIPPER_STEPS: usize = 4;
+/// End-effector motion per step under which the arm counts as stopped (m).
+const STALL_MOTION: f64 = 0.001;
+/// Distance to a waypoint within which a stopped arm counts as there (m).
+const STALL_REACH: f64 = 0.02;
+/// Height above the grasp at which stopped fingers count as blocked (m).
+const BLOCKED_ABOVE: f64 = 0.008;
+/// Yaw turns of the retries after a blocked descent (rad).
+const RETRY_YAWS: [f64; 3] = [0.35, -0.35, 0.7];
+/// Steps without both fingers on a held toy after which it counts as lost.
+const LOST_STEPS: usize = 2;
+/// Times a lost toy is picked up again.
+const MAX_REGRASPS: usize = 3;
 /// Control steps allowed per waypoint before the plan gives up on it.
 const WAYPOINT_BUDGET: usize = 40;
 
@@ -96,6 +110,8 @@ pub struct PickPlaceGoal {
     pub lift: f64,
     /// How long to hold after lifting (s).
     pub hold: f64,
+    /// Height (world z) the carried object's bottom must clear on the way.
+    pub clearance: f64,
 }
 
 /// The driver's state.
@@ -116,6 +132,14 @@ pub struct PickPlace {
     hold_steps: usize,
     /// Horizontal offset of the object's centre from the end-effector while carried.
     carry_offset: nalgebra::Vector2<f64>,
+    /// End-effector position at the previous step of this stage.
+    last_ee: Option<Vector3<f64>>,
+    /// Descents retried after being blocked.
+    retries: usize,
+    /// Consecutive held steps without both fingers on the toy.
+    misses: usize,
+    /// Times the toy was picked up again.
+    regrasps: usize,
 }
 
 impl PickPlace {
@@ -137,12 +161,21 @@ impl PickPlace {
             ee_over_bottom: 0.0,
             hold_steps,
             carry_offset: nalgebra::Vector2::zeros(),
+            last_ee: None,
+            retries: 0,
+            misses: 0,
+            regrasps: 0,
         })
     }
 
     /// The current stage.
     pub fn stage(&self) -> Stage {
         self.stage
+    }
+
+    /// The base-frame end-effector target of the current waypoint, if any.
+    pub fn target(&self) -> Option<Isometry3<f64>> {
+        self.target
     }
 
     /// The object it moves.
@@ -175,6 +208,7 @@ impl PickPlace {
         };
         self.steps_in_stage = 0;
         self.target = None;
+        self.last_ee = None;
     }
 
     fn act_in_stage(&mut self, world: View<'_>) -> Result<Option<[f64; 7]>> {
@@ -187,6 +221,24 @@ impl PickPlace {
         let gripper = if open { 1.0 } else { 0.0 };
         self.steps_in_stage += 1;
         let ee = world.ee_pose();
+        // A toy lost from the fingers while held is picked up again, a few times.
+        if matches!(
+            self.stage,
+            Stage::Lift | Stage::Hold | Stage::Carry | Stage::Lower
+        ) && self.steps_in_stage > 1
+        {
+            let held = world.state.object(&self.goal.object)?.grasped;
+            self.misses = if held { 0 } else { self.misses + 1 };
+            if self.misses >= LOST_STEPS && self.regrasps < MAX_REGRASPS {
+                self.regrasps += 1;
+                self.misses = 0;
+                self.stage = Stage::Approach;
+                self.steps_in_stage = 0;
+                self.target = None;
+                self.last_ee = None;
+                return Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]));
+            }
+        }
         match self.stage {
             Stage::Done => Ok(None),
             Stage::Close | Stage::Release => {
@@ -213,7 +265,31 @@ impl PickPlace {
                 let target = self.target.unwrap_or(ee);
                 let dp = target.translation.vector - ee.translation.vector;
                 let ang = ee.rotation.angle_to(&target.rotation);
+                // A waypoint at the edge of the workspace is reached as nearly as the arm
+                // can: once the end-effector has stopped close to it, move on.
+                let moved = self
+                    .last_ee
+                    .map(|p| (p - ee.translation.vector).norm())
+                    .unwrap_or(f64::MAX);
+                self.last_ee = Some(ee.translation.vector);
+                let stopped = self.steps_in_stage > 3 && moved < STALL_MOTION;
+                // Fingers that stop above the grasp have landed on the toy or a wall: back up
+                // and come down again turned, a few times, before closing on whatever is there.
+                if self.stage == Stage::Descend
+                    && stopped
+                    && dp.z < -BLOCKED_ABOVE
+                    && self.retries < RETRY_YAWS.len()
+                {
+                    self.retries += 1;
+                    self.stage = Stage::Approach;
+                    self.steps_in_stage = 0;
+                    self.target = None;
+                    self.last_ee = None;
+                    return Ok(None);
+                }
+                let stalled = stopped && dp.norm() < STALL_REACH;
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
+                    || stalled
                     || self.steps_in_stage > WAYPOINT_BUDGET
                 {
                     self.advance();
@@ -235,7 +311,15 @@ impl PickPlace {
         match self.stage {
             Stage::Approach | Stage::Descend => {
                 let obj = world.object_pose(&self.goal.object)?;
-                let point_world = obj * nalgebra::Point3::from(self.grasp.point);
+                let mut point_world = obj * nalgebra::Point3::from(self.grasp.point);
+                // A toy that rolled over carries its grasp point to its side: close on the
+                // middle of what is there instead.
+                if (obj.rotation * Vector3::z()).z < ROLLED_COS {
+                    let (lo, hi) = world.object_aabb(&self.goal.object)?;
+                    let c = (lo + hi) / 2.0;
+                    point_world.x = c.x;
+                    point_world.y = c.y;
+                }
                 // Closing direction in the base frame: horizontal and perpendicular to the
                 // object's (yawed) x axis, so that a toy that rolled about its long axis is
                 // still closed across; for an object standing on end, its y axis projected.
@@ -257,7 +341,11 @@ impl PickPlace {
                 } else {
                     self.yaw
                 };
-                let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
+                let turn = match self.retries {
+                    0 => 0.0,
+                    k => RETRY_YAWS[k - 1],
+                };
+                let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2 + turn;
                 self.yaw = nearest_mod_pi(raw, natural);
                 // The toy's actual extent: one that rolled has its frame origin on its side.
                 let (lo, hi) = world.object_aabb(&self.goal.object)?;
@@ -299,7 +387,9 @@ impl PickPlace {
                 }
                 let release = surface + self.ee_over_bottom + RELEASE_DROP;
                 let z = if self.stage == Stage::Carry {
-                    release.max(self.grasp_z + self.goal.lift)
+                    release
+                        .max(self.grasp_z + self.goal.lift)
+                        .max(self.goal.clearance + self.ee_over_bottom)
                 } else {
                     release
                 };

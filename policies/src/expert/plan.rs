@@ -74,6 +74,12 @@ pub struct TaskPlan {
     pub moves: Vec<PlannedMove>,
     /// Every object of the task.
     pub objects: Vec<ObjectInfo>,
+    /// Height (world z) a carried object's bottom must clear: the tallest fixture between
+    /// places (the sink's rim) plus a margin.
+    pub carry_clearance: f64,
+    /// Fixture footprints `[x0, y0, x1, y1]` (world) where nothing can be set down beside
+    /// a reference: the sink, the stove.
+    pub keep_out: Vec<[f64; 4]>,
 }
 
 impl TaskPlan {
@@ -106,10 +112,14 @@ impl TaskPlan {
     }
 }
 
+/// Objects lower than this (m) are flat: another can be set down on them.
+const FLAT: f64 = 0.02;
+
 /// The release point `[x, y, surface height]` of moving `object` to `to`, from the live state;
 /// None for a hold.
 pub fn release_point(
     state: &Privileged,
+    plan: &TaskPlan,
     object: &str,
     to: &Destination,
 ) -> Result<Option<[f64; 3]>> {
@@ -134,18 +144,38 @@ pub fn release_point(
             let r = state.object(reference)?;
             let m = state.object(object)?;
             let rc = (r.aabb_lo + r.aabb_hi) / 2.0;
-            let mc = (m.aabb_lo + m.aabb_hi) / 2.0;
-            // Beside the reference, on the side the object comes from, the gap a third of the
-            // allowed distance.
+            // Beside the reference, the gap a third of the allowed distance, on the free side
+            // nearest the robot (the robot stands at +x): free of fixtures and other objects.
             let rh = (r.aabb_hi - r.aabb_lo) / 2.0;
             let mh = (m.aabb_hi - m.aabb_lo) / 2.0;
-            let d = (mc - rc).xy();
             let gap = max_dist / 3.0;
-            let p = if d.x.abs() * rh.y > d.y.abs() * rh.x {
-                [rc.x + d.x.signum() * (rh.x + mh.x + gap), rc.y]
-            } else {
-                [rc.x, rc.y + d.y.signum() * (rh.y + mh.y + gap)]
+            let sides = [
+                [rc.x + rh.x + mh.x + gap, rc.y],
+                [rc.x, rc.y - rh.y - mh.y - gap],
+                [rc.x, rc.y + rh.y + mh.y + gap],
+                [rc.x - rh.x - mh.x - gap, rc.y],
+            ];
+            let free = |p: &[f64; 2]| {
+                let (lo, hi) = ([p[0] - mh.x, p[1] - mh.y], [p[0] + mh.x, p[1] + mh.y]);
+                let overlaps =
+                    |a: [f64; 4]| lo[0] < a[2] && hi[0] > a[0] && lo[1] < a[3] && hi[1] > a[1];
+                !plan.keep_out.iter().any(|k| overlaps(*k))
+                    && !state
+                        .objects
+                        .iter()
+                        // Flat things (a cloth, a towel) can be set down on.
+                        .filter(|o| {
+                            o.name != object && o.name != r.name && o.aabb_hi.z - o.aabb_lo.z > FLAT
+                        })
+                        .any(|o| overlaps([o.aabb_lo.x, o.aabb_lo.y, o.aabb_hi.x, o.aabb_hi.y]))
             };
+            let base = state.base_pose.translation.vector.xy();
+            let mut order: Vec<&[f64; 2]> = sides.iter().collect();
+            order.sort_by(|a, b| {
+                let d = |p: &[f64; 2]| (nalgebra::Vector2::new(p[0], p[1]) - base).norm();
+                d(a).total_cmp(&d(b))
+            });
+            let p = *order.iter().find(|p| free(p)).copied().unwrap_or(order[0]);
             Some([p[0], p[1], r.aabb_lo.z])
         }
     })

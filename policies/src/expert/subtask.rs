@@ -99,7 +99,7 @@ impl SubtaskTracker {
             let c = (o.aabb_lo + o.aabb_hi) / 2.0;
             let lifted = o.aabb_lo.z > self.start_bottom[&m.object] + 0.02;
             let ee_near = (ee.xy() - c.xy()).norm() < 0.04 && ee.z < o.aabb_hi.z + 0.05;
-            let target = release_point(state, &m.object, &m.to).ok().flatten();
+            let target = release_point(state, plan, &m.object, &m.to).ok().flatten();
             let over = target
                 .map(|t| (c.xy() - nalgebra::Vector2::new(t[0], t[1])).norm() < OVER + 0.02)
                 .unwrap_or(false);

@@ -1,0 +1,140 @@
+//! The tables users read: summary.md and the cargo-bench output, as insta snapshots of fixed
+//! trial rows, and the comparison verdicts on known differences.
+
+use std::collections::BTreeMap;
+
+use sinkbench_bench::compare::{bench_table, compare_runs, Verdict};
+use sinkbench_bench::policy_spec::PolicySpec;
+use sinkbench_bench::results::rows::TrialRow;
+use sinkbench_bench::results::summary::markdown;
+use sinkbench_tasks::spec::Reference;
+
+fn row(axis: &str, task: &str, trial: u32, score: f64) -> TrialRow {
+    TrialRow {
+        suite: axis.into(),
+        axis: axis.into(),
+        split: "unseen".into(),
+        task: task.into(),
+        task_version: 2,
+        trial,
+        seed: 1000 + trial as u64,
+        policy: "scripted".into(),
+        checkpoint: String::new(),
+        score,
+        success: score == 1.0,
+        stage_reached: if score > 0.0 {
+            "picked".into()
+        } else {
+            String::new()
+        },
+        steps: 60,
+        termination: "max_steps".into(),
+        parse_rate: None,
+        gripper_error_px: None,
+        box_precision: None,
+        box_recall: None,
+        move_agreement: None,
+        subtask_agreement: None,
+        wall_s: 1.0,
+        policy_s: 0.0,
+        sim_s: 0.5,
+        render_s: 0.4,
+        score_s: 0.0,
+    }
+}
+
+/// Ten trials of two tasks on two axes, with given scores.
+fn run(a: [f64; 10], b: [f64; 10]) -> Vec<TrialRow> {
+    let mut rows = Vec::new();
+    for (k, s) in a.iter().enumerate() {
+        rows.push(row("compositional", "put_carrot_on_plate", k as u32, *s));
+    }
+    for (k, s) in b.iter().enumerate() {
+        rows.push(row("new_object", "pick_up_cup", k as u32, *s));
+    }
+    rows
+}
+
+const GOOD: [f64; 10] = [1.0; 10];
+const MIXED: [f64; 10] = [1.0, 0.5, 1.0, 0.0, 1.0, 1.0, 0.5, 1.0, 1.0, 0.0];
+const BAD: [f64; 10] = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
+#[test]
+fn summary_table_snapshot() {
+    let mut refs = BTreeMap::new();
+    refs.insert(
+        "put_carrot_on_plate".to_string(),
+        Reference {
+            source: "RAD paper".into(),
+            trials: 10,
+            scores: [("ECoT".to_string(), 4.0), ("RAD".to_string(), 6.5)]
+                .into_iter()
+                .collect(),
+        },
+    );
+    let runs = vec![
+        ("scripted".to_string(), run(GOOD, MIXED)),
+        ("random".to_string(), run(BAD, BAD)),
+    ];
+    insta::assert_snapshot!(markdown(&runs, &refs));
+}
+
+#[test]
+fn bench_table_snapshot() {
+    let base = run(GOOD, GOOD);
+    let new = run(GOOD, BAD);
+    insta::assert_snapshot!(bench_table(&new, Some(&base)));
+}
+
+#[test]
+fn comparison_verdicts() {
+    let base = run(GOOD, GOOD);
+    // Same results: no change anywhere.
+    assert!(compare_runs(&base, &base)
+        .iter()
+        .all(|c| c.verdict == Verdict::NoChange));
+    // Ten successes lost on one task: regressed there (McNemar p = 0.002), and overall.
+    let cmp = compare_runs(&base, &run(GOOD, BAD));
+    let cup = cmp.iter().find(|c| c.name == "pick_up_cup").unwrap();
+    assert_eq!(cup.verdict, Verdict::Regressed);
+    assert!((cup.p_mcnemar - 2.0 / 1024.0).abs() < 1e-12);
+    let carrot = cmp
+        .iter()
+        .find(|c| c.name == "put_carrot_on_plate")
+        .unwrap();
+    assert_eq!(carrot.verdict, Verdict::NoChange);
+    // Two of ten lost is within noise for ten trials.
+    let mut two = GOOD;
+    two[0] = 0.0;
+    two[1] = 0.0;
+    let cmp = compare_runs(&base, &run(GOOD, two));
+    assert_eq!(
+        cmp.iter()
+            .find(|c| c.name == "pick_up_cup")
+            .unwrap()
+            .verdict,
+        Verdict::NoChange
+    );
+    // And the reverse is an improvement.
+    let cmp = compare_runs(&run(GOOD, BAD), &base);
+    assert_eq!(cmp.last().unwrap().verdict, Verdict::Improved);
+}
+
+#[test]
+fn unknown_and_unbuilt_policies_are_clear_errors() {
+    let e = PolicySpec::new("ecott", None, &[], 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unknown policy `ecott`") && e.contains("scripted, zero, random"),
+        "{e}"
+    );
+    let e = PolicySpec::new("ecot", None, &[], 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--policy remote"), "{e}");
+    let e = PolicySpec::new("replay", None, &[], 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--checkpoint"), "{e}");
+}
