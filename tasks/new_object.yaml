@@ -91,8 +91,11 @@ tasks:
     scoring: pick
 
   - id: pick_up_corn
-    version: 2
+    # v3: the corn starts in the basin, lying across it (along it, it rolls down the floor's
+    # slope). The front compartment is 65 mm wide and the open fingers span 62 mm, so a 36 mm
+    # corn lying there could not be grasped from above (v2).
+    version: 3
     instruction: pick up the corn
     objects:
-      corn: { id: corn, role: source, at: sink_front }
+      corn: { id: corn, role: source, at: { region: sink, yaw: [75, 105] } }
     scoring: pick

@@ -1,6 +1,6 @@
 //! The policy interface the runner drives: `reset` at the start of each trial, `act` once per
-//! 5 Hz control step. One policy value serves one trial at a time; the runner builds one per
-//! parallel trial from a [`crate::fakes::PolicySpec`]-like factory.
+//! 5 Hz control step. One policy value serves one trial at a time; the runner builds a fresh
+//! one for each parallel trial.
 
 use std::collections::BTreeMap;
 

@@ -273,6 +273,17 @@ impl PickPlace {
                     .unwrap_or(f64::MAX);
                 self.last_ee = Some(ee.translation.vector);
                 let stopped = self.steps_in_stage > 3 && moved < STALL_MOTION;
+                // Lowering ends when the toy is down, whatever the arm's height: pressing a toy
+                // into the floor only launches it.
+                if self.stage == Stage::Lower {
+                    if let Some([_, _, surface]) = self.goal.place {
+                        let (lo, _) = world.object_aabb(&self.goal.object)?;
+                        if lo.z < surface + RELEASE_DROP + 0.003 {
+                            self.advance();
+                            return Ok(None);
+                        }
+                    }
+                }
                 // Fingers that stop above the grasp have landed on the toy or a wall: back up
                 // and come down again turned, a few times, before closing on whatever is there.
                 if self.stage == Stage::Descend
@@ -356,7 +367,8 @@ impl PickPlace {
                     .max(bottom + MIN_EE_HEIGHT_OVER_SUPPORT);
                 self.ee_over_bottom = self.grasp_z - bottom;
                 let z_world = if self.stage == Stage::Approach {
-                    self.grasp_z + APPROACH_HEIGHT
+                    // High enough that the way there clears the sink's rim.
+                    (self.grasp_z + APPROACH_HEIGHT).max(self.goal.clearance + 0.02)
                 } else {
                     self.grasp_z
                 };
