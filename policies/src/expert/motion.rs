@@ -60,6 +60,8 @@ const ROLLED_COS: f64 = 0.866;
 const GRIPPER_STEPS: usize = 4;
 /// End-effector motion per step under which the arm counts as stopped (m).
 const STALL_MOTION: f64 = 0.001;
+/// Horizontal distance to a waypoint within which a stopped arm counts as there (m).
+const STALL_XY: f64 = 0.006;
 /// Distance to a waypoint within which a stopped arm counts as there (m).
 const STALL_REACH: f64 = 0.02;
 /// Height above the grasp at which stopped fingers count as blocked (m).
@@ -298,7 +300,15 @@ impl PickPlace {
                     self.last_ee = None;
                     return Ok(None);
                 }
-                let stalled = stopped && dp.norm() < STALL_REACH;
+                // Only carrying: a grasp must start over its point (an approach a few
+                // millimetres off closes on a ring's rim), a descent or a lowering that stops
+                // has touched something (handled above), and a retreat runs its course, which
+                // shakes off a toy caught on a pad. Where the toy goes down matters, so a
+                // stopped carry must be over its point.
+                let stalled = stopped
+                    && dp.norm() < STALL_REACH
+                    && dp.xy().norm() < STALL_XY
+                    && matches!(self.stage, Stage::Lift | Stage::Carry);
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
                     || stalled
                     || self.steps_in_stage > WAYPOINT_BUDGET
