@@ -210,8 +210,9 @@ fn a_failing_policy_fails_only_its_trials() {
 
 #[test]
 fn a_suite_over_flaky_servers_loses_no_trial() {
-    // Two servers: one fails every third request and stalls past the timeout on the tenth;
-    // the other answers. Retries and failover recover every request.
+    // A whole shipped suite, one trial per task, over two servers: one fails every third
+    // request and stalls past the timeout on the tenth; the other answers. Retries and
+    // failover recover every request.
     let flaky = serve(|n| match n {
         10 => Behaviour::Stall(Duration::from_secs(4)),
         n if n % 3 == 0 => Behaviour::Fail,
@@ -226,10 +227,16 @@ fn a_suite_over_flaky_servers_loses_no_trial() {
     let urls = vec![flaky.url.clone(), good.url.clone()];
     let spec = PolicySpec::new("remote", None, &urls, 1.0).unwrap();
     let out = tmp("flaky");
-    let mut opts = remote_options(out.clone());
-    opts.jobs = 2;
+    let suite = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tasks/new_scene.yaml");
+    let opts = EvalOptions {
+        suites: vec![suite.clone()],
+        trial: TrialConfig::default(),
+        ..options(out.clone(), 2, 1)
+    };
     let r = evaluate(&opts, &spec, assets()).unwrap();
-    assert_eq!(r.rows.len(), 6);
+    let n = select_tasks(&[suite], &[], assets()).unwrap().len();
+    assert!(n >= 10);
+    assert_eq!(r.rows.len(), n, "one row per task");
     assert_eq!(
         r.failed,
         0,
@@ -307,4 +314,32 @@ fn reasoning_scores_are_perfect_for_the_expert_and_track_a_shift() {
         "the subtask is not shifted"
     );
     assert_eq!(s.score.score, e.score.score, "the actions are the expert's");
+}
+
+#[test]
+fn demonstrations_export_with_their_images() {
+    let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
+    let out = tmp("images");
+    let mut opts = options(out.clone(), 1, 1);
+    opts.tasks = vec!["run_pick_cube".into()];
+    opts.trial = TrialConfig {
+        keep_images: true,
+        ..TrialConfig::default()
+    };
+    let r = evaluate(&opts, &scripted, assets()).unwrap();
+    let dir = out.join("images/run_pick_cube/trial000");
+    let n = std::fs::read_dir(&dir).unwrap().count();
+    assert_eq!(n as u32, r.rows[0].steps, "one image per step");
+    let img = image::open(dir.join("step000.png")).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (256, 256));
+    let first = img.get_pixel(0, 0);
+    assert!(img.pixels().any(|p| p != first), "a blank image");
+    // Each image's step has its record, with the action and the expert's chain.
+    let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
+    assert_eq!(steps.lines().count(), n);
+    assert!(
+        steps.contains("\"subtask\":\"reach the green block\""),
+        "{}",
+        &steps[..300]
+    );
 }

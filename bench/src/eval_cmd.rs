@@ -57,6 +57,10 @@ pub struct EvalArgs {
     /// Do not write steps.jsonl.
     #[arg(long)]
     pub no_steps: bool,
+    /// Also write each step's policy image to images/TASK/trialK/stepS.png (with steps.jsonl,
+    /// a demonstration dataset).
+    #[arg(long)]
+    pub save_images: bool,
     /// When to render: auto (when the policy looks or reasons), always, never.
     #[arg(long, default_value = "auto")]
     pub render: RenderMode,
@@ -82,6 +86,7 @@ impl Default for EvalArgs {
             resume: true,
             shard: None,
             no_steps: false,
+            save_images: false,
             render: RenderMode::Auto,
             backend: Backend::Auto,
         }
@@ -152,7 +157,8 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         trial: TrialConfig {
             render: args.render,
             backend: args.backend,
-            keep_steps: !args.no_steps,
+            keep_steps: !args.no_steps || args.save_images,
+            keep_images: args.save_images,
             ..Default::default()
         },
         args: std::env::args().collect(),

@@ -39,7 +39,27 @@ enum Command {
     Tasks(tasks_cmd::TasksCmd),
 }
 
+/// Mesa's software drivers complain on every device when XDG_RUNTIME_DIR is unset (as on a
+/// fresh machine or in CI); give them a private one, before any thread starts.
+fn private_runtime_dir() {
+    let set = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(|d| std::path::Path::new(&d).is_dir())
+        .unwrap_or(false);
+    if !set {
+        let dir = std::env::temp_dir().join("sinkbench-xdg");
+        if std::fs::create_dir_all(&dir).is_ok() {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+            }
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+}
+
 fn main() -> Result<()> {
+    private_runtime_dir();
     let cli = Cli::parse();
     match cli
         .command

@@ -198,27 +198,32 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
             .map(|&(t, k)| -> Result<()> {
                 let task = &tasks[t];
                 let mut policy = spec.build();
-                let (row, lines) =
-                    match run_trial(task, assets, &opts.trial, opts.seed, k, policy.as_mut()) {
-                        Ok(o) => {
-                            if let (Some(a), Ok(mut slot)) = (&o.adapter, adapter.lock()) {
-                                slot.get_or_insert_with(|| a.clone());
-                            }
-                            let lines = o
-                                .records
-                                .iter()
-                                .map(|r| {
-                                    serde_json::json!({"task": task.id, "trial": k, "record": r})
-                                        .to_string()
-                                })
-                                .collect::<Vec<_>>();
-                            (row_of(task, spec, &o), lines)
+                let outcome = run_trial(task, assets, &opts.trial, opts.seed, k, policy.as_mut());
+                let (row, lines) = match &outcome {
+                    Ok(o) => {
+                        if let (Some(a), Ok(mut slot)) = (&o.adapter, adapter.lock()) {
+                            slot.get_or_insert_with(|| a.clone());
                         }
-                        Err(e) => (
-                            failed_row(task, spec, opts.seed, k, &format!("{e:#}")),
-                            Vec::new(),
-                        ),
-                    };
+                        let lines = o
+                            .records
+                            .iter()
+                            .map(|r| {
+                                serde_json::json!({"task": task.id, "trial": k, "record": r})
+                                    .to_string()
+                            })
+                            .collect::<Vec<_>>();
+                        (row_of(task, spec, o), lines)
+                    }
+                    Err(e) => (
+                        failed_row(task, spec, opts.seed, k, &format!("{e:#}")),
+                        Vec::new(),
+                    ),
+                };
+                if opts.trial.keep_images {
+                    if let Ok(o) = &outcome {
+                        save_images(&opts.out, &task.id, k, &o.records)?;
+                    }
+                }
                 let _guard = writer
                     .lock()
                     .map_err(|_| anyhow::anyhow!("writer poisoned"))?;
@@ -286,6 +291,28 @@ fn failed_row(task: &Task, spec: &PolicySpec, seed: u64, trial: u32, msg: &str) 
         adapter: None,
     };
     row_of(task, spec, &o)
+}
+
+/// Writes a trial's policy images as `images/TASK/trialK/stepS.png` (256x256 RGB).
+fn save_images(
+    out: &Path,
+    task: &str,
+    trial: u32,
+    records: &[crate::trial::StepRecord],
+) -> Result<()> {
+    let dir = out
+        .join("images")
+        .join(task)
+        .join(format!("trial{trial:03}"));
+    std::fs::create_dir_all(&dir)?;
+    for r in records {
+        if let Some(rgb) = &r.image {
+            let img = image::RgbImage::from_raw(256, 256, rgb.clone())
+                .context("a kept image is not 256x256 RGB")?;
+            img.save(dir.join(format!("step{:03}.png", r.step)))?;
+        }
+    }
+    Ok(())
 }
 
 /// Keeps only the steps.jsonl lines of trials that trials.csv holds (a trial killed after its

@@ -46,6 +46,8 @@ pub struct TrialConfig {
     pub backend: Backend,
     /// Whether to keep per-step records.
     pub keep_steps: bool,
+    /// Whether to keep each step's policy image (for demonstration datasets).
+    pub keep_images: bool,
 }
 
 impl Default for TrialConfig {
@@ -55,6 +57,7 @@ impl Default for TrialConfig {
             render: RenderMode::Auto,
             backend: Backend::Auto,
             keep_steps: true,
+            keep_images: false,
         }
     }
 }
@@ -80,6 +83,9 @@ pub struct StepRecord {
     pub scores: Option<StepReasoningScore>,
     /// Policy info (latency, stage...).
     pub info: std::collections::BTreeMap<String, serde_json::Value>,
+    /// The policy image (256x256 RGB), when kept; written as PNG files, not JSON.
+    #[serde(skip)]
+    pub image: Option<Vec<u8>>,
 }
 
 /// Seconds spent per stage.
@@ -258,12 +264,16 @@ fn trial_loop(
         let mut obs =
             observe::observation(world, step, &ep.instruction, true).map_err(|e| sim_err(&e))?;
         let mut truth = None;
+        let mut image = None;
         if let Some(r) = &renderer {
             let frame = r
                 .render_with(assets, world, &camera, &ep.appearance, false)
                 .map_err(|e| sim_err(&e))?;
             let ft = observe::frame_truth(assets, world, &frame, &camera);
             obs.images.push(observe::camera_image(&frame));
+            if config.keep_images {
+                image = Some(frame.rgb.clone());
+            }
             if let Some(p) = obs.privileged.as_mut() {
                 p.truth = Some(ft.clone());
             }
@@ -318,6 +328,7 @@ fn trial_loop(
                     executed_move: None,
                     scores: None,
                     info: answer.info.clone(),
+                    image: image.take(),
                 });
             }
         }

@@ -62,6 +62,8 @@ const GRIPPER_STEPS: usize = 4;
 const STALL_MOTION: f64 = 0.001;
 /// Horizontal distance to a waypoint within which a stopped arm counts as there (m).
 const STALL_XY: f64 = 0.006;
+/// The same before a grasp, which must start over its point (m).
+const STALL_XY_GRASP: f64 = 0.002;
 /// Distance to a waypoint within which a stopped arm counts as there (m).
 const STALL_REACH: f64 = 0.02;
 /// Height above the grasp at which stopped fingers count as blocked (m).
@@ -300,15 +302,19 @@ impl PickPlace {
                     self.last_ee = None;
                     return Ok(None);
                 }
-                // Only carrying: a grasp must start over its point (an approach a few
-                // millimetres off closes on a ring's rim), a descent or a lowering that stops
+                // Not in a descent or a lowering: a grasp must start over its point and turned
+                // (an approach a few millimetres or degrees off closes on a ring's rim), one
+                // that stops
                 // has touched something (handled above), and a retreat runs its course, which
                 // shakes off a toy caught on a pad. Where the toy goes down matters, so a
                 // stopped carry must be over its point.
-                let stalled = stopped
-                    && dp.norm() < STALL_REACH
-                    && dp.xy().norm() < STALL_XY
-                    && matches!(self.stage, Stage::Lift | Stage::Carry);
+                let over = match self.stage {
+                    Stage::Lift | Stage::Carry => STALL_XY,
+                    Stage::Approach => STALL_XY_GRASP,
+                    _ => -1.0,
+                };
+                let turned = ang < REACH_ANGLE || self.stage != Stage::Approach;
+                let stalled = stopped && turned && dp.norm() < STALL_REACH && dp.xy().norm() < over;
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
                     || stalled
                     || self.steps_in_stage > WAYPOINT_BUDGET
