@@ -33,6 +33,11 @@ pub struct ExpertPolicy {
     index: usize,
     current: Option<PickPlace>,
     tracker: SubtaskTracker,
+    /// The gripper command of the last step, the one before its last change, and the steps
+    /// since that change (for the MOVE label).
+    last_gripper: Option<f64>,
+    gripper_from: f64,
+    gripper_steps: u32,
 }
 
 impl ExpertPolicy {
@@ -147,12 +152,43 @@ impl ExpertPolicy {
                 "Move away from the object.".into(),
             ),
         };
-        // ECoT labels state t+3 - state t; the expert's next three steps repeat this delta.
+        // ECoT labels state t+3 - state t. The expert's next three steps head for its
+        // waypoint at this step's pace, and stop there.
         let mut diff = [0.0; 7];
+        let reach = |a: &[f64], remaining: f64| {
+            let step: f64 = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if step > 1e-9 {
+                (remaining / step).min(3.0)
+            } else {
+                3.0
+            }
+        };
+        let ee = obs.proprio.ee_pose;
+        let (kp, kr) = match self.target() {
+            Some(t) => (
+                reach(
+                    &action[..3],
+                    (t.translation.vector - ee.translation.vector).norm(),
+                ),
+                reach(&action[3..6], ee.rotation.angle_to(&t.rotation)),
+            ),
+            None => (3.0, 3.0),
+        };
         for i in 0..6 {
-            diff[i] = 3.0 * action[i];
+            diff[i] = action[i] * if i < 3 { kp } else { kr };
         }
-        diff[6] = action[6] - obs.proprio.gripper.round();
+        // The fingers move for about two steps after the command changes, then rest.
+        if self.last_gripper != Some(action[6]) {
+            self.gripper_from = self.last_gripper.unwrap_or(obs.proprio.gripper.round());
+            self.gripper_steps = 0;
+            self.last_gripper = Some(action[6]);
+        }
+        self.gripper_steps += 1;
+        diff[6] = if self.gripper_steps <= 2 {
+            action[6] - self.gripper_from
+        } else {
+            0.0
+        };
         let truth = obs.privileged.as_ref().and_then(|p| p.truth.as_ref());
         Ok(Reasoning {
             task: Some(self.instruction.to_lowercase()),
