@@ -116,6 +116,78 @@ fn sink_view_shows_the_robot_the_sink_and_the_objects_with_true_annotations() {
 }
 
 #[test]
+fn a_known_layout_projects_to_its_boxes_to_a_pixel() {
+    // One 3 cm cube, yawed, alone on the basin floor in full view: its segmentation box is the
+    // box of its projected corners, to a pixel, at 640x480 and in the 256x256 annotations.
+    let [bx, by] = SINK_BASIN_CENTER;
+    let mut cube = PlacedObject::on_counter("green_cube", bx + 0.02, by - 0.01, 0.4);
+    cube.position[2] = SINK_BASIN_FLOOR;
+    let mut w = World::build(
+        assets(),
+        &SceneSpec::with_objects(vec![cube]),
+        &SimSettings::default(),
+    )
+    .unwrap();
+    w.settle(0.4).unwrap();
+    let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
+    let cam = Camera::bridge_sink(w.base_pose());
+    let f = r.render(assets(), &w, &cam, &Look::default()).unwrap();
+    let pose = w.object_pose("green_cube").unwrap();
+    let h = 0.015;
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for k in 0..8 {
+        let c = nalgebra::Point3::new(
+            if k & 1 == 0 { -h } else { h },
+            if k & 2 == 0 { -h } else { h },
+            if k & 4 == 0 { 0.0 } else { 2.0 * h },
+        );
+        let ([u, v], _) = cam.project(&(pose * c)).unwrap();
+        lo = [lo[0].min(u), lo[1].min(v)];
+        hi = [hi[0].max(u), hi[1].max(v)];
+    }
+    // The segmentation's own box at 640x480 (pixel centres at integer coordinates).
+    let mut b = [i32::MAX, i32::MAX, i32::MIN, i32::MIN];
+    for (i, id) in f.segmentation.iter().enumerate() {
+        if *id == OBJECT_ID0 {
+            let (x, y) = ((i % 640) as i32, (i / 640) as i32);
+            b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+        }
+    }
+    let projected = [lo[0], lo[1], hi[0], hi[1]];
+    for k in 0..4 {
+        assert!(
+            (b[k] as f64 - projected[k]).abs() <= 1.0,
+            "640x480 box {b:?} vs projected corners {projected:.1?}"
+        );
+    }
+    // In ECoT's 256x256 frame: the same box, scaled, to a pixel.
+    let small = Annotations::compute(
+        &f,
+        &cam,
+        &Point3::from(w.ee_world_position()),
+        &[(OBJECT_ID0, "green_cube".into())],
+        256,
+    );
+    assert!(
+        small.objects[0].visible_fraction > 0.99,
+        "the cube is in full view: {small:?}"
+    );
+    let s = small.objects[0].bbox;
+    let scaled = [
+        lo[0] * 0.4,
+        lo[1] * 256.0 / 480.0,
+        hi[0] * 0.4,
+        hi[1] * 256.0 / 480.0,
+    ];
+    for k in 0..4 {
+        assert!(
+            (s[k] as f64 - scaled[k]).abs() <= 1.0,
+            "256x256 box {s:?} vs projected corners {scaled:.1?}"
+        );
+    }
+}
+
+#[test]
 fn rendering_is_deterministic() {
     let w = world();
     let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
