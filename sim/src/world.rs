@@ -372,10 +372,12 @@ impl World {
         ee.inverse_transform_point(&(c / 2.0).into()).coords
     }
 
-    /// Fixture shapes with their world poses, keyed `fixture/...` (for the renderer).
+    /// Fixture shapes with their world poses, keyed `fixture/...` (for the renderer; the floor,
+    /// which no camera sees, is left out).
     pub fn fixture_shapes(&self) -> Vec<(String, SharedShape, Pose)> {
         self.fixtures
             .iter()
+            .filter(|(k, _)| k != FLOOR)
             .map(|(k, h)| {
                 let c = &self.physics.colliders[*h];
                 (k.clone(), c.shared_shape().clone(), *c.position())
@@ -424,6 +426,9 @@ impl World {
             .collect()
     }
 }
+
+/// Key of the floor fixture.
+const FLOOR: &str = "fixture/floor";
 
 fn insert_fixtures(
     assets: &SimAssets,
@@ -484,6 +489,16 @@ fn insert_fixtures(
                 f(STOVE_SIZE[2] / 2.0),
             ),
             Pose::from_translation(sp + Vector::new(0.0, 0.0, f(STOVE_SIZE[2] / 2.0))),
+        )),
+    ));
+    // The kitchen floor, 0.88 m below the counter top: a toy that rolls off the counter lands
+    // there, a failed trial rather than a body lost from the scene. Physics only: it lies under
+    // the counter, outside the cameras' views, and the renderer does not draw it.
+    out.push((
+        FLOOR.to_string(),
+        colliders.insert(fixture(
+            SharedShape::cuboid(5.0, 5.0, 0.05),
+            Pose::from_translation(Vector::new(0.0, 0.0, -0.05)),
         )),
     ));
     // Back wall.
