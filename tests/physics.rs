@@ -6,10 +6,11 @@ mod common;
 use common::*;
 use rand_free::Lcg;
 use rayon::prelude::*;
-use sinkbench_sim::action::{BRIDGE_Q01, BRIDGE_Q99};
 use sinkbench_sim::*;
 
 mod rand_free {
+    use sinkbench_policies::openvla::BRIDGE_ORIG;
+
     /// A tiny deterministic generator, so the tests need no extra crate.
     pub struct Lcg(pub u64);
     impl Lcg {
@@ -19,6 +20,16 @@ mod rand_free {
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        /// A uniform arm action in the bridge_orig q01..q99 box, gripper 0.
+        pub fn bridge_action(&mut self) -> [f64; 7] {
+            let mut a = [0.0; 7];
+            for (i, v) in a.iter_mut().enumerate().take(6) {
+                *v = BRIDGE_ORIG.q01[i]
+                    + (BRIDGE_ORIG.q99[i] - BRIDGE_ORIG.q01[i]) * self.next_f64();
+            }
+            a
         }
     }
 }
@@ -67,10 +78,7 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
     let mut rng = Lcg(7);
     let (mut worst_p, mut worst_r) = (0.0f64, 0.0f64);
     for step in 0..40 {
-        let mut a = [0.0; 7];
-        for i in 0..6 {
-            a[i] = BRIDGE_Q01[i] + (BRIDGE_Q99[i] - BRIDGE_Q01[i]) * rng.next_f64();
-        }
+        let mut a = rng.bridge_action();
         // Keep the random walk inside a box above the counter, away from the sink.
         let t = w.controller().target_pose().translation.vector;
         for (i, (lo, hi)) in [(0.18, 0.34), (-0.05, 0.20), (0.15, 0.30)]
@@ -109,10 +117,7 @@ fn episode(seed: u64) -> Vec<Vec<[f32; 7]>> {
     let mut rng = Lcg(seed);
     let mut traj = Vec::new();
     for _ in 0..15 {
-        let mut a = [0.0; 7];
-        for i in 0..6 {
-            a[i] = BRIDGE_Q01[i] + (BRIDGE_Q99[i] - BRIDGE_Q01[i]) * rng.next_f64();
-        }
+        let mut a = rng.bridge_action();
         a[6] = rng.next_f64();
         w.step(&Action::EeDelta(a)).unwrap();
         traj.push(w.body_poses());

@@ -9,7 +9,7 @@ use sinkbench_bench::compare::{compare_runs, render, Verdict};
 use sinkbench_bench::policy_spec::PolicySpec;
 use sinkbench_bench::results::rows::{read_rows, write_rows, TrialRow};
 use sinkbench_bench::results::summary;
-use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
+use sinkbench_bench::runner::{evaluate, select_tasks, sort_in_work_order, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_sim::render::Backend;
 use sinkbench_sim::SimAssets;
@@ -273,16 +273,7 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         bail!("no trials in {} shards", args.shards.len());
     }
     let tasks = select_tasks(&default_suites(), &[], &assets)?;
-    let pos = |r: &TrialRow| {
-        (
-            tasks
-                .iter()
-                .position(|t| t.id == r.task)
-                .unwrap_or(usize::MAX),
-            r.trial,
-        )
-    };
-    rows.sort_by_key(pos);
+    sort_in_work_order(&mut rows, &tasks);
     std::fs::create_dir_all(&args.out)?;
     write_rows(&args.out.join("trials.csv"), &rows)?;
     if !steps.is_empty() {

@@ -20,6 +20,8 @@ pub struct PolicySpec {
     name: String,
     replay: Option<Arc<ReplayPolicy>>,
     remote: Option<Arc<RemoteClient>>,
+    /// The policies' id, known once the spec is built (every trial row carries it).
+    id: Option<PolicyId>,
 }
 
 impl std::fmt::Debug for PolicySpec {
@@ -40,6 +42,7 @@ impl PolicySpec {
             name: name.to_string(),
             replay: None,
             remote: None,
+            id: None,
         };
         match name {
             "scripted" | "zero" | "random" => {}
@@ -67,6 +70,7 @@ impl PolicySpec {
                 POLICIES.join(", ")
             ),
         }
+        spec.id = Some(spec.build().id());
         Ok(spec)
     }
 
@@ -85,6 +89,6 @@ impl PolicySpec {
 
     /// The policy's id.
     pub fn id(&self) -> PolicyId {
-        self.build().id()
+        self.id.clone().unwrap_or_else(|| self.build().id())
     }
 }

@@ -98,6 +98,19 @@ pub fn work(tasks: &[Task], trials: u32, shard: Option<(u32, u32)>) -> Vec<(usiz
         .collect()
 }
 
+/// Sorts rows as the work list runs: by task in suite order, then by trial.
+pub fn sort_in_work_order(rows: &mut [TrialRow], tasks: &[Task]) {
+    rows.sort_by_key(|r| {
+        (
+            tasks
+                .iter()
+                .position(|t| t.id == r.task)
+                .unwrap_or(usize::MAX),
+            r.trial,
+        )
+    });
+}
+
 /// A row from a trial's outcome.
 pub fn row_of(task: &Task, spec: &PolicySpec, o: &TrialOutcome) -> TrialRow {
     let id = spec.id();
@@ -248,16 +261,7 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
 
     // Rewrite in work order: the file's content is then independent of --jobs.
     let mut rows = read_rows(&csv_path)?;
-    let order = |r: &TrialRow| {
-        (
-            tasks
-                .iter()
-                .position(|t| t.id == r.task)
-                .unwrap_or(usize::MAX),
-            r.trial,
-        )
-    };
-    rows.sort_by_key(order);
+    sort_in_work_order(&mut rows, &tasks);
     rows.dedup_by_key(|r| r.key());
     write_rows(&csv_path, &rows)?;
     summary::write(&opts.out, &rows, &tasks)?;

@@ -73,23 +73,3 @@ impl Action {
         g >= 0.5
     }
 }
-
-/// bridge_orig action statistics q01 and q99 for the six arm dimensions (OpenVLA's
-/// `dataset_statistics`, see docs/bridge.md): the range learned policies act in.
-pub const BRIDGE_Q01: [f64; 6] = [
-    -0.02872725307941437,
-    -0.04170349963009357,
-    -0.026093858778476715,
-    -0.08092105075716972,
-    -0.09288699507713317,
-    -0.20718276381492615,
-];
-/// See [`BRIDGE_Q01`].
-pub const BRIDGE_Q99: [f64; 6] = [
-    0.028309678435325586,
-    0.040855254605412394,
-    0.040161586627364146,
-    0.08192047759890528,
-    0.07792850524187081,
-    0.20382574498653397,
-];

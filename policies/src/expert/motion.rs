@@ -199,7 +199,7 @@ impl PickPlace {
     }
 
     fn advance(&mut self) {
-        self.stage = match self.stage {
+        let next = match self.stage {
             Stage::Approach => Stage::Descend,
             Stage::Descend => Stage::Close,
             Stage::Close => Stage::Lift,
@@ -210,6 +210,12 @@ impl PickPlace {
             Stage::Release => Stage::Retreat,
             Stage::Retreat | Stage::Done => Stage::Done,
         };
+        self.enter(next);
+    }
+
+    /// Starts `stage` afresh: no waypoint yet, no steps taken in it.
+    fn enter(&mut self, stage: Stage) {
+        self.stage = stage;
         self.steps_in_stage = 0;
         self.target = None;
         self.last_ee = None;
@@ -236,10 +242,7 @@ impl PickPlace {
             if self.misses >= LOST_STEPS && self.regrasps < MAX_REGRASPS {
                 self.regrasps += 1;
                 self.misses = 0;
-                self.stage = Stage::Approach;
-                self.steps_in_stage = 0;
-                self.target = None;
-                self.last_ee = None;
+                self.enter(Stage::Approach);
                 return Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]));
             }
         }
@@ -296,10 +299,7 @@ impl PickPlace {
                     && self.retries < RETRY_YAWS.len()
                 {
                     self.retries += 1;
-                    self.stage = Stage::Approach;
-                    self.steps_in_stage = 0;
-                    self.target = None;
-                    self.last_ee = None;
+                    self.enter(Stage::Approach);
                     return Ok(None);
                 }
                 // Not in a descent or a lowering: a grasp must start over its point and turned
