@@ -2,7 +2,8 @@
 //! suites and prints criterion-style success tables; `--save-baseline NAME` keeps the trials
 //! in results/baselines/NAME, `--baseline NAME` compares against them, paired by seed.
 //!
-//! Options after `--`: `--trials N` (default 10), `--jobs N`, `--render auto|always|never`
+//! Under `cargo test` (no `--bench`) it only runs one trial of one task. Options after `--`:
+//! `--trials N` (default 10), `--jobs N`, `--render auto|always|never`
 //! (default never: success only), `--save-baseline NAME`, `--baseline NAME`, and task-id
 //! globs to narrow the run.
 
@@ -17,8 +18,12 @@ use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_sim::SimAssets;
 
 fn main() -> Result<()> {
+    // `cargo test` runs bench targets without `--bench`: then, as criterion does, only check
+    // that the benchmark works (one trial of one task), not the whole evaluation.
+    let benching = std::env::args().any(|a| a == "--bench");
     let mut args = std::env::args().skip(1);
-    let (mut trials, mut jobs, mut render) = (10u32, None, RenderMode::Never);
+    let (mut trials, mut jobs, mut render) =
+        (if benching { 10u32 } else { 1 }, None, RenderMode::Never);
     let (mut save, mut baseline, mut globs) = (None, None, Vec::new());
     while let Some(a) = args.next() {
         let mut value = || args.next().with_context(|| format!("{a} needs a value"));
@@ -39,6 +44,9 @@ fn main() -> Result<()> {
             other if other.starts_with("--") => bail!("unknown option {other}"),
             glob => globs.push(glob.to_string()),
         }
+    }
+    if !benching && globs.is_empty() {
+        globs.push("put_bottle_on_plate".into());
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let tasks = root.join("tasks");
