@@ -45,6 +45,9 @@ pub enum PolicyError {
         /// Why.
         message: String,
     },
+    /// An in-process model failed to load or run.
+    #[error("model: {0}")]
+    Model(String),
     /// A policy name the command line does not know.
     #[error("unknown policy `{name}`\nhint: {hint}")]
     UnknownPolicy {

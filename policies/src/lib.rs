@@ -10,6 +10,7 @@
 //!   and the prompt templates.
 //! - [`openvla`]: OpenVLA's action tokens and bridge_orig un-normalization.
 //! - [`expert`]: the scripted expert that solves the suites and reasons from the truth.
+//! - [`prismatic`]: OpenVLA-family checkpoints (ECoT, ECoT-GT, RAD) run in-process with candle.
 //! - [`remote`]: clients for policy servers (OpenVLA's deploy.py protocol).
 //! - [`reasoning_score`]: scores of a chain against the ground truth.
 
@@ -21,6 +22,7 @@ pub mod geometry;
 pub mod observation;
 pub mod openvla;
 pub mod policy;
+pub mod prismatic;
 pub mod reasoning_score;
 pub mod remote;
 

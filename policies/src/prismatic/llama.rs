@@ -1,0 +1,245 @@
+//! The Llama-2 language model as transformers' `LlamaForCausalLM` computes it (RMSNorm,
+//! rotate-half RoPE, causal attention with optional grouped key/value heads, SwiGLU MLP,
+//! untied LM head), reading `language_model.*`. It takes input embeddings, not ids, so that the
+//! projected image patches can sit after BOS; a [`KvCache`] makes each generated token cost one
+//! position.
+
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::{Embedding, Linear, RmsNorm};
+
+use super::config::LlamaConfig;
+use super::error::{ModelError, Result};
+use super::weights::Scope;
+
+struct Attention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+}
+
+struct Layer {
+    input_norm: RmsNorm,
+    attn: Attention,
+    post_norm: RmsNorm,
+    gate: Linear,
+    up: Linear,
+    down: Linear,
+}
+
+/// Keys and values of the positions seen so far, per layer.
+pub struct KvCache {
+    layers: Vec<Option<(Tensor, Tensor)>>,
+    len: usize,
+}
+
+impl KvCache {
+    /// Positions cached.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether nothing is cached yet.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// The language model.
+pub struct Llama {
+    /// Its configuration.
+    pub config: LlamaConfig,
+    embed: Embedding,
+    layers: Vec<Layer>,
+    norm: RmsNorm,
+    lm_head: Linear,
+    cos: Tensor,
+    sin: Tensor,
+}
+
+impl Llama {
+    /// Reads `language_model.model.*` and `language_model.lm_head`.
+    pub fn load(
+        s: &Scope<'_>,
+        config: &LlamaConfig,
+        device: &Device,
+        dtype: DType,
+    ) -> Result<Self> {
+        let c = config;
+        let (h, hd) = (c.hidden_size, c.head_dim());
+        let kv = c.kv_heads() * hd;
+        let m = s.pp("model");
+        let rms = |s: &Scope<'_>, name: &str| -> Result<RmsNorm> {
+            Ok(RmsNorm::new(
+                s.get(&format!("{name}.weight"), &[h])?,
+                c.rms_norm_eps,
+            ))
+        };
+        let layers = (0..c.num_hidden_layers)
+            .map(|i| {
+                let l = m.pp(format!("layers.{i}"));
+                let a = l.pp("self_attn");
+                let mlp = l.pp("mlp");
+                Ok(Layer {
+                    input_norm: rms(&l, "input_layernorm")?,
+                    attn: Attention {
+                        q: a.linear("q_proj", h, h, false)?,
+                        k: a.linear("k_proj", h, kv, false)?,
+                        v: a.linear("v_proj", h, kv, false)?,
+                        o: a.linear("o_proj", h, h, false)?,
+                    },
+                    post_norm: rms(&l, "post_attention_layernorm")?,
+                    gate: mlp.linear("gate_proj", h, c.intermediate_size, false)?,
+                    up: mlp.linear("up_proj", h, c.intermediate_size, false)?,
+                    down: mlp.linear("down_proj", c.intermediate_size, h, false)?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        // RoPE tables in f32, as transformers computes them: inv_freq = theta^(-2i/d).
+        let inv: Vec<f32> = (0..hd / 2)
+            .map(|i| 1.0 / (c.rope_theta as f32).powf(2.0 * i as f32 / hd as f32))
+            .collect();
+        let inv = Tensor::from_vec(inv, (1, hd / 2), device)?;
+        let t = Tensor::arange(0u32, c.max_position_embeddings as u32, device)?
+            .to_dtype(DType::F32)?
+            .reshape((c.max_position_embeddings, 1))?;
+        let freqs = t.broadcast_mul(&inv)?;
+        Ok(Llama {
+            embed: Embedding::new(m.get("embed_tokens.weight", &[c.vocab_size, h])?, h),
+            norm: rms(&m, "norm")?,
+            lm_head: s.linear("lm_head", h, c.vocab_size, false)?,
+            cos: freqs.cos()?.to_dtype(dtype)?,
+            sin: freqs.sin()?.to_dtype(dtype)?,
+            layers,
+            config: c.clone(),
+        })
+    }
+
+    /// An empty cache.
+    pub fn cache(&self) -> KvCache {
+        KvCache {
+            layers: (0..self.layers.len()).map(|_| None).collect(),
+            len: 0,
+        }
+    }
+
+    /// Embeddings `[1, T, hidden]` of token ids.
+    pub fn embed(&self, ids: &[u32]) -> Result<Tensor> {
+        let ids = Tensor::new(ids, self.cos.device())?.unsqueeze(0)?;
+        Ok(self.embed.forward(&ids)?)
+    }
+
+    /// Runs `[1, T, hidden]` embeddings after the cached positions and returns the logits of
+    /// the last position, `[vocab]` in f32.
+    pub fn forward(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+        let (_, t, _) = embeds.dims3()?;
+        let start = cache.len;
+        let max = self.config.max_position_embeddings;
+        if start + t > max {
+            return Err(ModelError::Context {
+                len: start + t,
+                max,
+            });
+        }
+        let cos = self.cos.narrow(0, start, t)?;
+        let sin = self.sin.narrow(0, start, t)?;
+        let mask = causal_mask(t, start, embeds.device(), embeds.dtype())?;
+        let mut x = embeds.clone();
+        for (layer, slot) in self.layers.iter().zip(cache.layers.iter_mut()) {
+            let a = self.attention(
+                layer,
+                &layer.input_norm.forward(&x)?,
+                &cos,
+                &sin,
+                mask.as_ref(),
+                slot,
+            )?;
+            x = (x + a)?;
+            let h = layer.post_norm.forward(&x)?;
+            let g = candle_nn::ops::silu(&layer.gate.forward(&h)?)?;
+            let m = layer.down.forward(&(g * layer.up.forward(&h)?)?)?;
+            x = (x + m)?;
+        }
+        cache.len = start + t;
+        let last = self.norm.forward(&x.narrow(1, t - 1, 1)?)?;
+        Ok(self
+            .lm_head
+            .forward(&last)?
+            .flatten_all()?
+            .to_dtype(DType::F32)?)
+    }
+
+    fn attention(
+        &self,
+        layer: &Layer,
+        x: &Tensor,
+        cos: &Tensor,
+        sin: &Tensor,
+        mask: Option<&Tensor>,
+        slot: &mut Option<(Tensor, Tensor)>,
+    ) -> Result<Tensor> {
+        let c = &self.config;
+        let (b, t, h) = x.dims3()?;
+        let (heads, kv_heads, hd) = (c.num_attention_heads, c.kv_heads(), c.head_dim());
+        let split = |y: Tensor, n: usize| -> Result<Tensor> {
+            Ok(y.reshape((b, t, n, hd))?.transpose(1, 2)?.contiguous()?)
+        };
+        let q = split(layer.attn.q.forward(x)?, heads)?;
+        let k = split(layer.attn.k.forward(x)?, kv_heads)?;
+        let v = split(layer.attn.v.forward(x)?, kv_heads)?;
+        let q = candle_nn::rotary_emb::rope(&q, cos, sin)?;
+        let k = candle_nn::rotary_emb::rope(&k, cos, sin)?;
+        let (k, v) = match slot.take() {
+            Some((pk, pv)) => (Tensor::cat(&[&pk, &k], 2)?, Tensor::cat(&[&pv, &v], 2)?),
+            None => (k, v),
+        };
+        *slot = Some((k.clone(), v.clone()));
+        let (k, v) = (
+            repeat_kv(k, heads / kv_heads)?,
+            repeat_kv(v, heads / kv_heads)?,
+        );
+        let mut scores = (q.matmul(&k.t()?)? / (hd as f64).sqrt())?;
+        if let Some(m) = mask {
+            scores = scores.broadcast_add(m)?;
+        }
+        let attn = candle_nn::ops::softmax_last_dim(&scores)?;
+        let out = attn
+            .matmul(&v.contiguous()?)?
+            .transpose(1, 2)?
+            .reshape((b, t, h))?;
+        Ok(layer.attn.o.forward(&out)?)
+    }
+}
+
+/// `[t, start + t]` additive mask: position `start + i` sees positions up to itself.
+fn causal_mask(t: usize, start: usize, device: &Device, dtype: DType) -> Result<Option<Tensor>> {
+    if t == 1 {
+        return Ok(None);
+    }
+    let total = start + t;
+    let mask: Vec<f32> = (0..t)
+        .flat_map(|i| {
+            (0..total).map(move |j| {
+                if j > start + i {
+                    f32::NEG_INFINITY
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    Ok(Some(
+        Tensor::from_vec(mask, (t, total), device)?.to_dtype(dtype)?,
+    ))
+}
+
+/// Repeats grouped key/value heads to the query head count.
+fn repeat_kv(x: Tensor, n: usize) -> Result<Tensor> {
+    if n == 1 {
+        return Ok(x);
+    }
+    let (b, kv, t, hd) = x.dims4()?;
+    Ok(x.unsqueeze(2)?
+        .broadcast_as((b, kv, n, t, hd))?
+        .reshape((b, kv * n, t, hd))?)
+}

@@ -1,0 +1,234 @@
+//! The whole OpenVLA-family model (`PrismaticForConditionalGeneration`): image -> fused
+//! DINOv2 + SigLIP patch features -> projector -> Llama-2 with the patches after BOS -> greedy
+//! tokens. Loaded once per run and shared by every parallel trial (`&self` everywhere; each
+//! generation has its own KV cache).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor};
+use tokenizers::Tokenizer;
+
+use super::config::{hint_download, VlaConfig};
+use super::error::{ModelError, Result};
+use super::llama::{KvCache, Llama};
+use super::preprocess::{resize_rgb, ImageTransform};
+use super::projector::Projector;
+use super::vit::{Vit, VitConfig};
+use super::weights::Weights;
+
+/// Llama-2's `▁` token, which OpenVLA's `predict_action` appends to a prompt that does not end
+/// with it.
+pub const SPACE_TOKEN: u32 = 29871;
+
+/// A loaded checkpoint.
+pub struct PrismaticVla {
+    /// config.json.
+    pub config: VlaConfig,
+    /// The checkpoint folder.
+    pub dir: PathBuf,
+    backbones: Vec<(Vit, ImageTransform)>,
+    projector: Projector,
+    llm: Llama,
+    tokenizer: Tokenizer,
+    device: Device,
+    dtype: DType,
+}
+
+/// What one greedy generation produced.
+#[derive(Clone, Debug)]
+pub struct Generation {
+    /// The prompt's ids (BOS first; the patches go after it).
+    pub prompt_ids: Vec<u32>,
+    /// Generated ids, EOS included when it was reached.
+    pub tokens: Vec<u32>,
+    /// Seconds spent on the image and the prompt (prefill).
+    pub prefill_s: f64,
+    /// Seconds spent generating tokens after the first.
+    pub decode_s: f64,
+}
+
+impl Generation {
+    /// Generated tokens per second, prefill included.
+    pub fn tokens_per_second(&self) -> f64 {
+        self.tokens.len() as f64 / (self.prefill_s + self.decode_s).max(1e-9)
+    }
+}
+
+impl PrismaticVla {
+    /// Loads `dir` (config.json, tokenizer.json, model*.safetensors) onto `device`. Weights
+    /// are computed in f32 on the CPU and in bf16 on a GPU.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let dtype = if device.is_cpu() {
+            DType::F32
+        } else {
+            DType::BF16
+        };
+        Self::load_with_dtype(dir, device, dtype)
+    }
+
+    /// Loads `dir` computing in `dtype`.
+    pub fn load_with_dtype(dir: &Path, device: &Device, dtype: DType) -> Result<Self> {
+        let config = VlaConfig::load(dir)?;
+        let weights = Weights::open(dir, device, dtype)?;
+        let vb = weights.scope("vision_backbone");
+        let names = ["featurizer", "fused_featurizer"];
+        let mut backbones = Vec::new();
+        for (i, id) in config.timm_model_ids.iter().enumerate() {
+            let s = vb.pp(names[i]);
+            let heads = config
+                .sinkbench_timm_num_heads
+                .as_ref()
+                .and_then(|h| h.get(i).copied());
+            let vit_config = VitConfig::infer(&s, id, config.image_sizes[i], heads)?;
+            let transform = ImageTransform::for_timm_id(id, config.image_sizes[i])?;
+            backbones.push((Vit::load(&s, vit_config)?, transform));
+        }
+        let grids: Vec<usize> = backbones.iter().map(|(v, _)| v.config.grid()).collect();
+        if grids.windows(2).any(|w| w[0] != w[1]) {
+            return Err(ModelError::Config {
+                path: dir.join("config.json"),
+                message: format!(
+                    "the backbones' patch grids differ ({grids:?}); they cannot be fused"
+                ),
+            });
+        }
+        let vision_dim = backbones.iter().map(|(v, _)| v.config.dim).sum();
+        let projector = Projector::load(
+            &weights.scope("projector"),
+            config.use_fused_vision_backbone,
+            vision_dim,
+            config.text_config.hidden_size,
+        )?;
+        let llm = Llama::load(
+            &weights.scope("language_model"),
+            &config.text_config,
+            device,
+            dtype,
+        )?;
+        let tok_path = dir.join("tokenizer.json");
+        if !tok_path.exists() {
+            return Err(ModelError::MissingFile {
+                hint: hint_download(&tok_path),
+                path: tok_path,
+                what: "the tokenizer",
+            });
+        }
+        let tokenizer = Tokenizer::from_file(&tok_path).map_err(|e| ModelError::Tokenizer {
+            path: tok_path.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(PrismaticVla {
+            config,
+            dir: dir.to_path_buf(),
+            backbones,
+            projector,
+            llm,
+            tokenizer,
+            device: device.clone(),
+            dtype,
+        })
+    }
+
+    /// The compute device.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Each backbone's normalized pixels `[1, 3, 224, 224]` of an RGB image of any size.
+    pub fn pixel_values(&self, rgb: &[u8], width: u32, height: u32) -> Result<Vec<Tensor>> {
+        self.backbones
+            .iter()
+            .map(|(_, t)| {
+                let resized = resize_rgb(rgb, width, height, t.size as u32)?;
+                t.apply(&resized, &self.device, self.dtype)
+            })
+            .collect()
+    }
+
+    /// Each backbone's patch features `[1, patches, dim]`.
+    pub fn backbone_features(&self, pixels: &[Tensor]) -> Result<Vec<Tensor>> {
+        self.backbones
+            .iter()
+            .zip(pixels)
+            .map(|((vit, _), p)| vit.features(p))
+            .collect()
+    }
+
+    /// The projected patches `[1, patches, hidden]` the language model sees.
+    pub fn projected_patches(&self, pixels: &[Tensor]) -> Result<Tensor> {
+        let features = self.backbone_features(pixels)?;
+        self.projector.forward(&Tensor::cat(&features, 2)?)
+    }
+
+    /// The prompt's ids as the processor and `predict_action` make them: BOS, the text, and
+    /// `▁` appended when the text does not end with it.
+    pub fn prompt_ids(&self, prompt: &str) -> Result<Vec<u32>> {
+        let enc = self
+            .tokenizer
+            .encode(prompt, true)
+            .map_err(|e| self.tok_err(e))?;
+        let mut ids = enc.get_ids().to_vec();
+        if ids.last() != Some(&SPACE_TOKEN) {
+            ids.push(SPACE_TOKEN);
+        }
+        Ok(ids)
+    }
+
+    /// Runs the image and the prompt; returns the next-token logits `[vocab]` and the cache.
+    pub fn prefill(&self, pixels: &[Tensor], ids: &[u32]) -> Result<(Tensor, KvCache)> {
+        let patches = self.projected_patches(pixels)?;
+        let text = self.llm.embed(ids)?;
+        let rest = text.dim(1)? - 1;
+        let embeds = Tensor::cat(
+            &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, rest)?],
+            1,
+        )?;
+        let mut cache = self.llm.cache();
+        let logits = self.llm.forward(&embeds, &mut cache)?;
+        Ok((logits, cache))
+    }
+
+    /// Greedy decoding of up to `max_new` tokens after the prompt, stopping at EOS.
+    pub fn generate(&self, pixels: &[Tensor], ids: &[u32], max_new: usize) -> Result<Generation> {
+        let eos = self.llm.config.eos_token_id;
+        let t0 = Instant::now();
+        let (mut logits, mut cache) = self.prefill(pixels, ids)?;
+        let prefill_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let mut tokens = Vec::new();
+        while tokens.len() < max_new {
+            let next = logits.argmax(0)?.to_scalar::<u32>()?;
+            tokens.push(next);
+            if next == eos || tokens.len() == max_new {
+                break;
+            }
+            logits = self.llm.forward(&self.llm.embed(&[next])?, &mut cache)?;
+        }
+        Ok(Generation {
+            prompt_ids: ids.to_vec(),
+            tokens,
+            prefill_s,
+            decode_s: t1.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The text of `tokens`, special tokens skipped.
+    pub fn decode(&self, tokens: &[u32]) -> Result<String> {
+        self.tokenizer
+            .decode(tokens, true)
+            .map_err(|e| self.tok_err(e))
+    }
+
+    /// End-of-sequence id.
+    pub fn eos(&self) -> u32 {
+        self.llm.config.eos_token_id
+    }
+
+    fn tok_err(&self, e: tokenizers::Error) -> ModelError {
+        ModelError::Tokenizer {
+            path: self.dir.join("tokenizer.json"),
+            message: e.to_string(),
+        }
+    }
+}

@@ -1,0 +1,390 @@
+//! The candle OpenVLA/ECoT model against the reference libraries: a tiny checkpoint of the exact
+//! architecture (timm DINOv2-reg4 + SigLIP, the fused GELU projector, transformers' Llama),
+//! built and recorded by policies/reference/tiny_prismatic.py, must give the same features,
+//! logits, greedy tokens, text and action here.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+
+use candle_core::{Device, Tensor};
+use serde_json::Value;
+use sinkbench_policies::prismatic::{
+    checkpoint_hash, ModelError, Preset, PrismaticVla, VlaOptions, VlaPolicy,
+};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, Proprio};
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot")
+}
+
+fn model() -> Arc<PrismaticVla> {
+    static MODEL: OnceLock<Arc<PrismaticVla>> = OnceLock::new();
+    MODEL
+        .get_or_init(|| {
+            Arc::new(PrismaticVla::load(&fixture(), &Device::Cpu).expect("the fixture loads"))
+        })
+        .clone()
+}
+
+fn golden() -> &'static std::collections::HashMap<String, Tensor> {
+    static G: OnceLock<std::collections::HashMap<String, Tensor>> = OnceLock::new();
+    G.get_or_init(|| {
+        candle_core::safetensors::load(fixture().join("golden.safetensors"), &Device::Cpu).unwrap()
+    })
+}
+
+fn record() -> Value {
+    serde_json::from_str(&std::fs::read_to_string(fixture().join("golden.json")).unwrap()).unwrap()
+}
+
+fn rgb(name: &str) -> (Vec<u8>, u32, u32) {
+    let img = image::open(fixture().join(name)).unwrap().to_rgb8();
+    let (w, h) = img.dimensions();
+    (img.into_raw(), w, h)
+}
+
+/// Largest and mean absolute difference, relative to the mean magnitude of the reference.
+fn diffs(a: &Tensor, b: &Tensor) -> (f64, f64) {
+    assert_eq!(a.dims(), b.dims(), "shapes");
+    let a: Vec<f32> = a.flatten_all().unwrap().to_vec1().unwrap();
+    let b: Vec<f32> = b.flatten_all().unwrap().to_vec1().unwrap();
+    let scale = b.iter().map(|y| y.abs() as f64).sum::<f64>() / b.len() as f64;
+    assert!(scale > 0.0, "the reference is all zeros");
+    let d: Vec<f64> = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs() as f64)
+        .collect();
+    let max = d.iter().cloned().fold(0.0, f64::max) / scale;
+    let mean = d.iter().sum::<f64>() / d.len() as f64 / scale;
+    (max, mean)
+}
+
+/// Float32 agreement: the worst element within `max_rel` and the average within `mean_rel`
+/// of the reference's mean magnitude. Float noise here is ~1e-7 on average; a structural slip
+/// (tanh-approximated GELU for erf, a wrong epsilon) moves the average by far more.
+fn assert_close(name: &str, ours: &Tensor, theirs: &Tensor, max_rel: f64, mean_rel: f64) {
+    let (max, mean) = diffs(ours, theirs);
+    eprintln!("{name}: max {max:e} mean {mean:e}");
+    assert!(
+        max <= max_rel,
+        "{name}: max |diff| is {max:e} of the mean |ref|, above {max_rel:e}"
+    );
+    assert!(
+        mean <= mean_rel,
+        "{name}: mean |diff| is {mean:e} of the mean |ref|, above {mean_rel:e}"
+    );
+}
+
+/// (max, mean) relative tolerances of the float comparisons.
+const TOL: (f64, f64) = (1e-4, 2e-6);
+
+fn ids(v: &Value) -> Vec<u32> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as u32)
+        .collect()
+}
+
+#[test]
+fn golden_vision_features_match_timm() {
+    let m = model();
+    let (img, w, h) = rgb("image_224.png");
+    let px = m.pixel_values(&img, w, h).unwrap();
+    let f = m.backbone_features(&px).unwrap();
+    assert_close(
+        "dino",
+        &f[0].squeeze(0).unwrap(),
+        &golden()["dino_features"],
+        TOL.0,
+        TOL.1,
+    );
+    assert_close(
+        "siglip",
+        &f[1].squeeze(0).unwrap(),
+        &golden()["siglip_features"],
+        TOL.0,
+        TOL.1,
+    );
+}
+
+#[test]
+fn golden_projector_matches_prismatic() {
+    let m = model();
+    let (img, w, h) = rgb("image_224.png");
+    let px = m.pixel_values(&img, w, h).unwrap();
+    let p = m.projected_patches(&px).unwrap().squeeze(0).unwrap();
+    assert_close("projector", &p, &golden()["projector"], TOL.0, TOL.1);
+}
+
+#[test]
+fn golden_prompt_ids_match_the_reference_tokenizer() {
+    let m = model();
+    let r = record();
+    for preset in ["ecot", "openvla"] {
+        let p = &r["presets"][preset];
+        let ours = m.prompt_ids(p["prompt"].as_str().unwrap()).unwrap();
+        assert_eq!(ours, ids(&p["prompt_ids"]), "{preset}");
+        assert_eq!(ours[0], 1, "BOS first");
+    }
+    // The presets' own templates give the same prompts as the reference script.
+    let instruction = r["instruction"].as_str().unwrap();
+    assert_eq!(
+        Preset::Ecot.prompt(instruction),
+        r["presets"]["ecot"]["prompt"]
+    );
+    assert_eq!(
+        Preset::OpenVla.prompt(instruction),
+        r["presets"]["openvla"]["prompt"]
+    );
+}
+
+#[test]
+fn golden_first_logits_match_transformers() {
+    let m = model();
+    let r = record();
+    let (img, w, h) = rgb("image_224.png");
+    let px = m.pixel_values(&img, w, h).unwrap();
+    for preset in ["ecot", "openvla"] {
+        let (logits, cache) = m
+            .prefill(&px, &ids(&r["presets"][preset]["prompt_ids"]))
+            .unwrap();
+        assert_eq!(
+            cache.len(),
+            1 + 256 + r["presets"][preset]["prompt_ids"].as_array().unwrap().len() - 1
+        );
+        assert_close(
+            preset,
+            &logits,
+            &golden()[&format!("{preset}_first_logits")],
+            TOL.0,
+            TOL.1,
+        );
+    }
+}
+
+#[test]
+fn golden_greedy_tokens_match_transformers() {
+    let m = model();
+    let r = record();
+    let (img, w, h) = rgb("image_224.png");
+    let px = m.pixel_values(&img, w, h).unwrap();
+    for (preset, budget) in [("ecot", 1024), ("openvla", 7)] {
+        let p = &r["presets"][preset];
+        let g = m.generate(&px, &ids(&p["prompt_ids"]), budget).unwrap();
+        assert_eq!(g.tokens, ids(&p["tokens"]), "{preset}");
+        assert_eq!(
+            m.decode(&g.tokens).unwrap(),
+            p["text"].as_str().unwrap(),
+            "{preset}"
+        );
+    }
+}
+
+#[test]
+fn golden_resize_matches_pil_bicubic_within_two_levels() {
+    let (img, w, h) = rgb("image.png");
+    assert_eq!((w, h), (256, 256));
+    let ours = sinkbench_policies::prismatic::preprocess::resize_rgb(&img, w, h, 224).unwrap();
+    let (pil, _, _) = rgb("image_224.png");
+    let diffs: Vec<i32> = ours
+        .iter()
+        .zip(&pil)
+        .map(|(a, b)| (*a as i32 - *b as i32).abs())
+        .collect();
+    let max = *diffs.iter().max().unwrap();
+    let mean = diffs.iter().sum::<i32>() as f64 / diffs.len() as f64;
+    assert!(
+        max <= 2 && mean < 0.5,
+        "resize differs from PIL: max {max}, mean {mean:.3}"
+    );
+}
+
+fn observation(rgb: Vec<u8>, w: u32, h: u32, instruction: &str, step: u32) -> Observation {
+    Observation {
+        step,
+        instruction: instruction.into(),
+        images: vec![CameraImage {
+            name: "primary".into(),
+            width: w,
+            height: h,
+            rgb,
+        }],
+        proprio: Proprio {
+            ee_pose: Default::default(),
+            gripper: 1.0,
+        },
+        privileged: None,
+    }
+}
+
+fn episode(instruction: &str) -> EpisodeInfo {
+    EpisodeInfo {
+        task: "golden".into(),
+        instruction: instruction.into(),
+        seed: 0,
+        trial: 0,
+        trial_seed: 0,
+        control_hz: 5.0,
+        plan: None,
+    }
+}
+
+/// Image in (the 256x256 camera view), reasoning text and action out, through the Policy trait.
+#[test]
+fn golden_end_to_end_ecot_and_openvla_policies() {
+    let r = record();
+    let instruction = r["instruction"].as_str().unwrap().to_string();
+    let (img, w, h) = rgb("image.png");
+    for (preset, key) in [(Preset::Ecot, "ecot"), (Preset::OpenVla, "openvla")] {
+        let p = &r["presets"][key];
+        let mut policy =
+            VlaPolicy::new(model(), preset, VlaOptions::default(), "sha256:test".into()).unwrap();
+        policy.reset(&episode(&instruction)).unwrap();
+        let step = policy
+            .act(&observation(img.clone(), w, h, &instruction, 0))
+            .unwrap();
+        let want: Vec<f64> = p["action"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        for (i, (a, b)) in step.action.iter().zip(&want).enumerate() {
+            assert!((a - b).abs() < 1e-9, "{key} action[{i}]: {a} vs {b}");
+        }
+        assert_eq!(step.info["action_tokens_valid"], true);
+        if preset == Preset::Ecot {
+            let chain = step.reasoning.expect("ECoT reasons");
+            assert_eq!(chain.task.as_deref(), Some("put the carrot on the plate."));
+            assert_eq!(chain.movement.as_deref(), Some("move left down"));
+            assert_eq!(chain.subtask.as_deref(), Some("grasp the carrot"));
+            let boxes = chain.visible_objects.expect("boxes");
+            assert_eq!(boxes.len(), 2);
+            assert_eq!(boxes[0].bbox, [102, 131, 131, 160]);
+            assert_eq!(chain.gripper.expect("gripper").len(), 5);
+            assert!(step.raw_text.unwrap().starts_with("TASK: put the carrot"));
+        } else {
+            assert!(step.reasoning.is_none());
+        }
+    }
+}
+
+#[test]
+fn reasoning_freezing_reuses_the_high_level_chain_between_refreshes() {
+    let r = record();
+    let instruction = r["instruction"].as_str().unwrap().to_string();
+    let (img, w, h) = rgb("image.png");
+    let options = VlaOptions {
+        freeze_every: Some(5),
+        ..Default::default()
+    };
+    let mut policy = VlaPolicy::new(model(), Preset::Ecot, options, "sha256:test".into()).unwrap();
+    policy.reset(&episode(&instruction)).unwrap();
+    let first = policy
+        .act(&observation(img.clone(), w, h, &instruction, 0))
+        .unwrap();
+    let second = policy
+        .act(&observation(img.clone(), w, h, &instruction, 1))
+        .unwrap();
+    assert_eq!(first.info["frozen"], false);
+    assert_eq!(second.info["frozen"], true);
+    // The frozen step generated only the low-level part, so far fewer tokens...
+    let n = |s: &sinkbench_policies::Step| s.info["tokens"].as_u64().unwrap();
+    assert!(
+        n(&second) < n(&first) / 2,
+        "{} vs {}",
+        n(&second),
+        n(&first)
+    );
+    // ...and its chain still carries the plan it was primed with.
+    let chain = second.reasoning.unwrap();
+    assert_eq!(chain.plan, first.reasoning.unwrap().plan);
+    assert!(chain.plan.is_some());
+}
+
+/// A copy of the fixture in a temporary folder, to break.
+fn broken_copy(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sinkbench-golden-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for e in std::fs::read_dir(fixture()).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn a_shape_mismatch_names_the_key_and_both_shapes() {
+    let dir = broken_copy("shape");
+    let path = dir.join("config.json");
+    let mut cfg: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    cfg["text_config"]["intermediate_size"] = 87.into();
+    std::fs::write(&path, cfg.to_string()).unwrap();
+    let err = PrismaticVla::load(&dir, &Device::Cpu)
+        .err()
+        .expect("mismatch");
+    let msg = err.to_string();
+    assert!(matches!(err, ModelError::ShapeMismatch { .. }), "{msg}");
+    assert!(
+        msg.contains("language_model.model.layers.0.mlp.gate_proj.weight"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("[86, 32]") && msg.contains("[87, 32]"),
+        "{msg}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_missing_shard_or_tokenizer_is_named() {
+    let dir = broken_copy("missing");
+    std::fs::remove_file(dir.join("model-00002-of-00002.safetensors")).unwrap();
+    let msg = PrismaticVla::load(&dir, &Device::Cpu)
+        .err()
+        .expect("missing shard")
+        .to_string();
+    assert!(
+        msg.contains("model-00002-of-00002.safetensors") && msg.contains("missing"),
+        "{msg}"
+    );
+    // Without the index, the one shard left loads and the language model's first key is missing.
+    std::fs::remove_file(dir.join("model.safetensors.index.json")).unwrap();
+    let err = PrismaticVla::load(&dir, &Device::Cpu)
+        .err()
+        .expect("missing tensors");
+    assert!(matches!(err, ModelError::MissingTensor { .. }), "{err}");
+    assert!(
+        err.to_string().contains("language_model.model.layers.0"),
+        "{err}"
+    );
+    let dir2 = broken_copy("tokenizer");
+    std::fs::remove_file(dir2.join("tokenizer.json")).unwrap();
+    let msg = PrismaticVla::load(&dir2, &Device::Cpu)
+        .err()
+        .expect("no tokenizer")
+        .to_string();
+    assert!(
+        msg.contains("tokenizer.json") && msg.contains("hint:"),
+        "{msg}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(dir2).unwrap();
+}
+
+#[test]
+fn the_checkpoint_hash_follows_the_weights() {
+    let a = checkpoint_hash(&fixture()).unwrap();
+    assert_eq!(a, checkpoint_hash(&fixture()).unwrap());
+    let dir = broken_copy("hash");
+    let shard = dir.join("model-00001-of-00002.safetensors");
+    let mut bytes = std::fs::read(&shard).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&shard, bytes).unwrap();
+    assert_ne!(a, checkpoint_hash(&dir).unwrap());
+    std::fs::remove_dir_all(dir).unwrap();
+}
