@@ -121,7 +121,7 @@ fn comparison_verdicts() {
 }
 
 #[test]
-fn unknown_and_unbuilt_policies_are_clear_errors() {
+fn unknown_policies_and_missing_checkpoints_are_clear_errors() {
     let e = PolicySpec::new("ecott", None, &[], 30.0)
         .unwrap_err()
         .to_string();
@@ -132,7 +132,10 @@ fn unknown_and_unbuilt_policies_are_clear_errors() {
     let e = PolicySpec::new("ecot", None, &[], 30.0)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("--policy remote"), "{e}");
+    assert!(
+        e.contains("--checkpoint DIR") && e.contains("--policy remote"),
+        "{e}"
+    );
     let e = PolicySpec::new("replay", None, &[], 30.0)
         .unwrap_err()
         .to_string();

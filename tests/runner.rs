@@ -343,3 +343,45 @@ fn demonstrations_export_with_their_images() {
         &steps[..300]
     );
 }
+
+/// `--policy ecot --checkpoint tests/fixtures/tiny-ecot`: the in-process model (a tiny
+/// checkpoint of the real architecture) drives a whole task through the runner, and its
+/// reasoning, parsed and scored against the renderer's truth, lands in steps.jsonl.
+#[test]
+fn an_in_process_ecot_checkpoint_evaluates_through_the_runner() {
+    let ckpt = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot");
+    let spec = PolicySpec::new("ecot", Some(&ckpt), &[], 30.0).unwrap();
+    let id = spec.id();
+    assert_eq!(id.name, "ecot");
+    assert!(id.checkpoint.as_deref().unwrap().starts_with("sha256:"));
+    let out = tmp("ecot");
+    let mut opts = options(out.clone(), 2, 2);
+    opts.suites = vec![fixture("runner_vla.yaml")];
+    opts.trial = TrialConfig::default(); // renders: the model looks at the camera image
+    let r = evaluate(&opts, &spec, assets()).unwrap();
+    assert_eq!(r.rows.len(), 2);
+    for row in &r.rows {
+        assert_eq!(row.policy, "ecot");
+        assert_eq!(row.termination, "max_steps", "{row:?}");
+        assert_eq!(row.steps, 20);
+    }
+    let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
+    assert_eq!(steps.lines().count(), 40);
+    // The sim's camera view is not the image the fixture was fitted on, so the tiny model's
+    // chains drift; each is still generated, parsed, acted on and scored.
+    let (mut moves, mut scored) = (0, 0);
+    for line in steps.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let v = &v["record"];
+        let text = v["text"].as_str().unwrap();
+        assert!(text.starts_with("TASK: put the carrot"), "{text}");
+        assert!(v["info"]["tokens"].as_u64().unwrap() > 7, "{line}");
+        assert!(v["scores"]["parsed"].is_boolean(), "{line}");
+        moves += usize::from(v["reasoning"]["movement"].is_string());
+        scored += usize::from(v["scores"]["gripper_error_px"].as_f64().is_some());
+    }
+    assert!(
+        moves > 0 && scored > 0,
+        "no step had a MOVE ({moves}) or a scored gripper ({scored})"
+    );
+}

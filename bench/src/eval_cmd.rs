@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use sinkbench_bench::compare::{compare_runs, render, Verdict};
-use sinkbench_bench::policy_spec::PolicySpec;
+use sinkbench_bench::policy_spec::{ModelSettings, PolicySpec};
 use sinkbench_bench::results::rows::{read_rows, write_rows, TrialRow};
 use sinkbench_bench::results::summary;
 use sinkbench_bench::runner::{evaluate, select_tasks, sort_in_work_order, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
+use sinkbench_policies::prismatic::VlaOptions;
 use sinkbench_sim::render::Backend;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::spec::Reference;
@@ -24,12 +25,26 @@ pub struct EvalArgs {
     /// Only tasks whose id matches (repeatable, globs allowed).
     #[arg(long = "task")]
     pub tasks: Vec<String>,
-    /// Policy: scripted, zero, random, replay, remote (openvla, ecot, ecot-gt, rad: issue 7).
+    /// Policy: scripted, zero, random, replay, remote, or an in-process checkpoint: openvla,
+    /// ecot, ecot-gt, rad.
     #[arg(long, default_value = "scripted")]
     pub policy: String,
-    /// Checkpoint (a replay file for `replay`).
+    /// Checkpoint: a Hugging Face checkpoint folder for openvla/ecot/ecot-gt/rad, a replay
+    /// file for `replay`.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// Where in-process models run: cpu, cuda or cuda:N (CUDA needs the `cuda` feature).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+    /// Dataset statistics that un-normalize in-process models' actions.
+    #[arg(long, default_value = "bridge_orig")]
+    pub unnorm_key: String,
+    /// ECoT's reasoning freezing: regenerate the whole chain every N steps (ECoT used 5).
+    #[arg(long)]
+    pub freeze_every: Option<u32>,
+    /// Generation budget of in-process models (default: 7 for openvla, 1024 for the others).
+    #[arg(long)]
+    pub max_new_tokens: Option<usize>,
     /// Policy server URL for `remote` (repeatable; trials are spread over them).
     #[arg(long = "url")]
     pub urls: Vec<String>,
@@ -76,6 +91,10 @@ impl Default for EvalArgs {
             tasks: Vec::new(),
             policy: "scripted".into(),
             checkpoint: None,
+            device: "cpu".into(),
+            unnorm_key: "bridge_orig".into(),
+            freeze_every: None,
+            max_new_tokens: None,
             urls: Vec::new(),
             timeout: 30.0,
             trials: 10,
@@ -122,11 +141,21 @@ fn default_suites() -> Vec<PathBuf> {
 /// Runs `sinkbench eval`; exits non-zero when a trial failed.
 pub fn run(args: &EvalArgs) -> Result<()> {
     let assets = SimAssets::load_default()?;
-    let spec = PolicySpec::new(
+    let model = ModelSettings {
+        device: args.device.clone(),
+        vla: VlaOptions {
+            unnorm_key: args.unnorm_key.clone(),
+            max_new_tokens: args.max_new_tokens,
+            freeze_every: args.freeze_every,
+            prompt_template: None,
+        },
+    };
+    let spec = PolicySpec::with_model(
         &args.policy,
         args.checkpoint.as_ref(),
         &args.urls,
         args.timeout,
+        &model,
     )?;
     let suites = if args.suites.is_empty() {
         default_suites()

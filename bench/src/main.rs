@@ -8,6 +8,7 @@ mod demo;
 mod eval_cmd;
 mod render_cmd;
 mod tasks_cmd;
+mod vla_cmd;
 
 #[derive(Parser)]
 #[command(
@@ -34,6 +35,8 @@ enum Command {
     SimDemo(demo::DemoArgs),
     /// Render the policy's view of a sampled episode, with depth, segmentation and truth.
     Render(render_cmd::RenderArgs),
+    /// Run an OpenVLA-family checkpoint (openvla, ecot, ecot-gt, rad) on one image.
+    Vla(vla_cmd::VlaArgs),
     /// Task-suite authoring tools.
     #[command(subcommand)]
     Tasks(tasks_cmd::TasksCmd),
@@ -72,5 +75,6 @@ fn main() -> Result<()> {
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),
         Command::Render(args) => render_cmd::run(&args),
+        Command::Vla(args) => vla_cmd::run(&args),
     }
 }

@@ -6,8 +6,46 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use sinkbench_policies::expert::ExpertPolicy;
 use sinkbench_policies::fakes::{RandomPolicy, ReplayPolicy, ZeroPolicy};
+use sinkbench_policies::prismatic::{checkpoint_hash, Preset, PrismaticVla, VlaOptions, VlaPolicy};
 use sinkbench_policies::remote::{RemoteClient, RemoteOptions, RemotePolicy};
 use sinkbench_policies::{Policy, PolicyId};
+
+/// How the in-process models (`openvla`, `ecot`, `ecot-gt`, `rad`) run.
+#[derive(Clone, Debug, Default)]
+pub struct ModelSettings {
+    /// `cpu`, `cuda` or `cuda:N` (CUDA needs the `cuda` feature); empty means cpu.
+    pub device: String,
+    /// Prompting and decoding options.
+    pub vla: VlaOptions,
+}
+
+/// The candle device a `--device` value names.
+pub fn model_device(name: &str) -> Result<candle_core::Device> {
+    match name.trim() {
+        "" | "cpu" => Ok(candle_core::Device::Cpu),
+        cuda if cuda.starts_with("cuda") => {
+            let index = match cuda.split_once(':') {
+                Some((_, i)) => i
+                    .parse()
+                    .with_context(|| format!("bad CUDA index in `{cuda}`"))?,
+                None => 0,
+            };
+            candle_core::Device::new_cuda(index).with_context(|| {
+                format!("--device {cuda}\nhint: build with `--features sinkbench-policies/cuda` on a machine with CUDA")
+            })
+        }
+        other => bail!("unknown --device `{other}`\nhint: cpu, cuda or cuda:N"),
+    }
+}
+
+/// A loaded in-process model and how to prompt it.
+#[derive(Clone)]
+struct InProcess {
+    model: Arc<PrismaticVla>,
+    preset: Preset,
+    options: VlaOptions,
+    hash: String,
+}
 
 /// Policy names the command line knows.
 pub const POLICIES: &[&str] = &[
@@ -20,6 +58,7 @@ pub struct PolicySpec {
     name: String,
     replay: Option<Arc<ReplayPolicy>>,
     remote: Option<Arc<RemoteClient>>,
+    vla: Option<InProcess>,
     /// The policies' id, known once the spec is built (every trial row carries it).
     id: Option<PolicyId>,
 }
@@ -31,17 +70,29 @@ impl std::fmt::Debug for PolicySpec {
 }
 
 impl PolicySpec {
-    /// Checks the name and loads what the policy needs once (replay file, server list).
+    /// Checks the name and loads what the policy needs once (replay file, server list, model).
     pub fn new(
         name: &str,
         checkpoint: Option<&PathBuf>,
         urls: &[String],
         timeout_s: f64,
     ) -> Result<Self> {
+        Self::with_model(name, checkpoint, urls, timeout_s, &ModelSettings::default())
+    }
+
+    /// [`PolicySpec::new`] with the in-process models' settings.
+    pub fn with_model(
+        name: &str,
+        checkpoint: Option<&PathBuf>,
+        urls: &[String],
+        timeout_s: f64,
+        model: &ModelSettings,
+    ) -> Result<Self> {
         let mut spec = PolicySpec {
             name: name.to_string(),
             replay: None,
             remote: None,
+            vla: None,
             id: None,
         };
         match name {
@@ -60,11 +111,32 @@ impl PolicySpec {
                 )?;
                 spec.remote = Some(Arc::new(client));
             }
-            "openvla" | "ecot" | "ecot-gt" | "rad" => bail!(
-                "`--policy {name}` runs the 7B model in-process, which is not built yet (issue 7)\n\
-                 hint: serve the checkpoint with OpenVLA's vla-scripts/deploy.py and evaluate it \
-                 with `--policy remote --url http://HOST:8000/act`"
-            ),
+            "openvla" | "ecot" | "ecot-gt" | "rad" => {
+                let dir = checkpoint.with_context(|| {
+                    format!(
+                        "--policy {name} needs --checkpoint DIR, a Hugging Face checkpoint folder\n\
+                         hint: e.g. `huggingface-cli download Embodied-CoT/ecot-openvla-7b-bridge --local-dir DIR`, \
+                         or serve it with OpenVLA's deploy.py and use `--policy remote --url http://HOST:8000/act`"
+                    )
+                })?;
+                let device = model_device(&model.device)?;
+                let loaded = Arc::new(
+                    PrismaticVla::load(dir, &device)
+                        .with_context(|| format!("loading {}", dir.display()))?,
+                );
+                let hash =
+                    checkpoint_hash(dir).with_context(|| format!("hashing {}", dir.display()))?;
+                let preset = Preset::from_name(name).expect("listed above");
+                // Check the options (the unnorm key) once, here, rather than in every trial.
+                VlaPolicy::new(loaded.clone(), preset, model.vla.clone(), hash.clone())
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                spec.vla = Some(InProcess {
+                    model: loaded,
+                    preset,
+                    options: model.vla.clone(),
+                    hash,
+                });
+            }
             other => bail!(
                 "unknown policy `{other}`\nhint: policies are {}",
                 POLICIES.join(", ")
@@ -83,6 +155,13 @@ impl PolicySpec {
             "remote" => Box::new(RemotePolicy::new(
                 self.remote.clone().expect("checked in new"),
             )),
+            "openvla" | "ecot" | "ecot-gt" | "rad" => {
+                let v = self.vla.as_ref().expect("loaded in new");
+                Box::new(
+                    VlaPolicy::new(v.model.clone(), v.preset, v.options.clone(), v.hash.clone())
+                        .expect("checked in new"),
+                )
+            }
             _ => Box::new(ExpertPolicy::default()),
         }
     }

@@ -1,0 +1,66 @@
+//! Per-step latency of the in-process OpenVLA/ECoT model on the tiny fixture checkpoint
+//! (tests/fixtures/tiny-ecot: the real architecture, narrow): one `act` from a 256x256 camera
+//! image, for the ECoT preset (image, prompt, a 122-token chain and the action) and the
+//! OpenVLA preset (7 action tokens), and the prefill (vision + projector + prompt) alone.
+//! It measures the pipeline's overhead, not a 7B model's speed (see README: in-process models).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use candle_core::Device;
+use criterion::{criterion_group, criterion_main, Criterion};
+use sinkbench_policies::prismatic::{Preset, PrismaticVla, VlaOptions, VlaPolicy};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, Proprio};
+
+const INSTRUCTION: &str = "put the carrot on the plate";
+
+fn bench(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot");
+    let model = Arc::new(PrismaticVla::load(&dir, &Device::Cpu).expect("fixture loads"));
+    let img = image::open(dir.join("image.png")).unwrap().to_rgb8();
+    let (width, height) = img.dimensions();
+    let obs = Observation {
+        step: 0,
+        instruction: INSTRUCTION.into(),
+        images: vec![CameraImage {
+            name: "primary".into(),
+            width,
+            height,
+            rgb: img.into_raw(),
+        }],
+        proprio: Proprio {
+            ee_pose: Default::default(),
+            gripper: 1.0,
+        },
+        privileged: None,
+    };
+    let episode = EpisodeInfo {
+        task: "bench".into(),
+        instruction: INSTRUCTION.into(),
+        seed: 0,
+        trial: 0,
+        trial_seed: 0,
+        control_hz: 5.0,
+        plan: None,
+    };
+    let mut group = c.benchmark_group("tiny_vla");
+    for preset in [Preset::Ecot, Preset::OpenVla] {
+        let mut policy =
+            VlaPolicy::new(model.clone(), preset, VlaOptions::default(), "bench".into()).unwrap();
+        policy.reset(&episode).unwrap();
+        group.bench_function(format!("act_{}", preset.name()), |b| {
+            b.iter(|| policy.act(&obs).unwrap())
+        });
+    }
+    let pixels = model
+        .pixel_values(&obs.images[0].rgb, width, height)
+        .unwrap();
+    let ids = model.prompt_ids(&Preset::Ecot.prompt(INSTRUCTION)).unwrap();
+    group.bench_function("prefill_ecot", |b| {
+        b.iter(|| model.prefill(&pixels, &ids).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
