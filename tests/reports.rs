@@ -141,3 +141,69 @@ fn unknown_policies_and_missing_checkpoints_are_clear_errors() {
         .to_string();
     assert!(e.contains("--checkpoint"), "{e}");
 }
+
+/// x columns of the pixels of one colour, split into clusters where a gap of 20 px or more
+/// separates them; each cluster's pixel count.
+fn colour_clusters(img: &image::RgbImage, colour: [u8; 3]) -> Vec<(u32, usize)> {
+    let mut columns = vec![0usize; img.width() as usize];
+    for (x, _, p) in img.enumerate_pixels() {
+        if p.0 == colour {
+            columns[x as usize] += 1;
+        }
+    }
+    let mut clusters: Vec<(u32, usize)> = Vec::new();
+    let mut last: Option<u32> = None;
+    for (x, &n) in columns.iter().enumerate() {
+        if n == 0 {
+            continue;
+        }
+        match last {
+            Some(l) if x as u32 - l < 20 => clusters.last_mut().unwrap().1 += n,
+            _ => clusters.push((x as u32, n)),
+        }
+        last = Some(x as u32);
+    }
+    clusters
+}
+
+#[test]
+fn axis_plots_draw_each_runs_mean_as_a_bar_with_its_interval() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-plots-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let runs = vec![
+        ("good".to_string(), run(GOOD, BAD)),
+        ("bad".to_string(), run(BAD, GOOD)),
+    ];
+    let files = sinkbench_bench::results::plots::write_axis_plots(&dir, "axes", &runs).unwrap();
+    assert_eq!(files.len(), 2);
+    let png = image::open(&files[0]).unwrap().to_rgb8();
+    // The first run's bars are blue, the second's orange; groups run compositional, new
+    // object, all from left to right. A bar's pixel count follows its height.
+    let blue = colour_clusters(&png, [0, 114, 178]);
+    let orange = colour_clusters(&png, [230, 159, 0]);
+    assert!(blue.len() >= 3 && orange.len() >= 3, "{blue:?} {orange:?}");
+    assert!(
+        blue[0].1 > 8 * blue[1].1,
+        "good: 1.0 on compositional, 0.05 on new_object: {blue:?}"
+    );
+    assert!(
+        orange[1].1 > 8 * orange[0].1,
+        "bad: the reverse: {orange:?}"
+    );
+    assert!(
+        blue[0].0 < orange[0].0 && orange[0].0 < blue[1].0,
+        "bars side by side per group"
+    );
+    let svg = std::fs::read_to_string(&files[1]).unwrap();
+    for label in [
+        "compositional",
+        "new object",
+        "all",
+        "good",
+        "bad",
+        "95% interval",
+    ] {
+        assert!(svg.contains(label), "the SVG lacks `{label}`");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

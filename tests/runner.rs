@@ -385,3 +385,44 @@ fn an_in_process_ecot_checkpoint_evaluates_through_the_runner() {
         "no step had a MOVE ({moves}) or a scored gripper ({scored})"
     );
 }
+
+#[test]
+fn videos_have_one_captioned_frame_per_step() {
+    use image::AnimationDecoder;
+    let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
+    let out = tmp("video");
+    let mut opts = options(out.clone(), 1, 1);
+    opts.tasks = vec!["run_pick_cube".into()];
+    opts.trial = TrialConfig {
+        videos: true,
+        ..TrialConfig::default()
+    };
+    let r = evaluate(&opts, &scripted, assets()).unwrap();
+    let gif = out.join("videos/run_pick_cube/trial000.gif");
+    let file = std::io::BufReader::new(std::fs::File::open(&gif).unwrap());
+    let frames = image::codecs::gif::GifDecoder::new(file)
+        .unwrap()
+        .into_frames()
+        .collect_frames()
+        .unwrap();
+    assert_eq!(frames.len() as u32, r.rows[0].steps, "one frame per step");
+    let (num, den) = frames[0].delay().numer_denom_ms();
+    assert_eq!(num / den, 200, "5 Hz");
+    let first = frames[0].buffer();
+    let last = frames.last().unwrap().buffer();
+    assert_eq!(first.dimensions(), (512, 512 + 18 * 7 + 12));
+    assert_ne!(first.as_raw(), last.as_raw(), "the arm moved");
+    // The caption area holds dark text on white, and it changes with the step.
+    let caption = |f: &image::RgbaImage| -> Vec<u8> {
+        f.enumerate_pixels()
+            .filter(|(_, y, _)| *y >= 512)
+            .map(|(_, _, p)| p.0[0])
+            .collect()
+    };
+    assert!(caption(first).iter().any(|&v| v < 80), "no caption text");
+    assert_ne!(caption(first), caption(last));
+    assert!(
+        !out.join("images").exists(),
+        "videos do not write the PNGs of --save-images"
+    );
+}

@@ -8,7 +8,7 @@ use clap::Args;
 use sinkbench_bench::compare::{compare_runs, render, Verdict};
 use sinkbench_bench::policy_spec::{ModelSettings, PolicySpec};
 use sinkbench_bench::results::rows::{read_rows, write_rows, TrialRow};
-use sinkbench_bench::results::summary;
+use sinkbench_bench::results::{plots, summary};
 use sinkbench_bench::runner::{evaluate, select_tasks, sort_in_work_order, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_policies::prismatic::VlaOptions;
@@ -76,6 +76,10 @@ pub struct EvalArgs {
     /// a demonstration dataset).
     #[arg(long)]
     pub save_images: bool,
+    /// Also write a captioned GIF per trial to videos/TASK/trialK.gif (the policy's view with
+    /// its reasoning, at 5 Hz).
+    #[arg(long)]
+    pub video: bool,
     /// When to render: auto (when the policy looks or reasons), always, never.
     #[arg(long, default_value = "auto")]
     pub render: RenderMode,
@@ -106,6 +110,7 @@ impl Default for EvalArgs {
             shard: None,
             no_steps: false,
             save_images: false,
+            video: false,
             render: RenderMode::Auto,
             backend: Backend::Auto,
         }
@@ -169,6 +174,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         }
         PathBuf::from("results").join(name)
     });
+    if (args.video || args.save_images) && args.render == RenderMode::Never {
+        bail!("--video and --save-images need the camera images\nhint: drop `--render never`");
+    }
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -186,8 +194,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         trial: TrialConfig {
             render: args.render,
             backend: args.backend,
-            keep_steps: !args.no_steps || args.save_images,
+            keep_steps: !args.no_steps || args.save_images || args.video,
             keep_images: args.save_images,
+            videos: args.video,
             ..Default::default()
         },
         args: std::env::args().collect(),
@@ -364,6 +373,10 @@ pub fn report(args: &ReportArgs) -> Result<()> {
     std::fs::create_dir_all(&out)?;
     std::fs::write(out.join("report.md"), &md)
         .with_context(|| format!("writing {}", out.display()))?;
+    let plots = plots::write_axis_plots(&out, "report-axes", &runs)?;
     print!("{md}");
+    for p in plots {
+        eprintln!("wrote {}", p.display());
+    }
     Ok(())
 }

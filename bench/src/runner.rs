@@ -21,7 +21,7 @@ use crate::results::manifest::Manifest;
 use crate::results::rows::{
     append_lines, append_rows, drop_partial_line, read_rows, write_rows, TrialRow,
 };
-use crate::results::summary;
+use crate::results::{plots, summary, video};
 use crate::trial::{run_trial, TrialConfig, TrialOutcome};
 
 /// Options of one evaluation.
@@ -232,9 +232,12 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
                         Vec::new(),
                     ),
                 };
-                if opts.trial.keep_images {
-                    if let Ok(o) = &outcome {
+                if let Ok(o) = &outcome {
+                    if opts.trial.keep_images {
                         save_images(&opts.out, &task.id, k, &o.records)?;
+                    }
+                    if opts.trial.videos {
+                        video::write_trial_gif(&opts.out, &task.id, k, &o.records)?;
                     }
                 }
                 let _guard = writer
@@ -265,6 +268,10 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
     rows.dedup_by_key(|r| r.key());
     write_rows(&csv_path, &rows)?;
     summary::write(&opts.out, &rows, &tasks)?;
+    if !rows.is_empty() {
+        let label = rows[0].policy.clone();
+        plots::write_axis_plots(&opts.out, "axes", &[(label, rows.clone())])?;
+    }
     manifest.adapter = adapter.into_inner().unwrap_or(None);
     manifest.finish(&rows);
     manifest.write(&opts.out)?;

@@ -48,6 +48,8 @@ pub struct TrialConfig {
     pub keep_steps: bool,
     /// Whether to keep each step's policy image (for demonstration datasets).
     pub keep_images: bool,
+    /// Whether to write a captioned GIF per trial (keeps images in memory, not as PNGs).
+    pub videos: bool,
 }
 
 impl Default for TrialConfig {
@@ -58,6 +60,7 @@ impl Default for TrialConfig {
             backend: Backend::Auto,
             keep_steps: true,
             keep_images: false,
+            videos: false,
         }
     }
 }
@@ -271,7 +274,7 @@ fn trial_loop(
                 .map_err(|e| sim_err(&e))?;
             let ft = observe::frame_truth(assets, world, &frame, &camera);
             obs.images.push(observe::camera_image(&frame));
-            if config.keep_images {
+            if config.keep_images || config.videos {
                 image = Some(frame.rgb.clone());
             }
             if let Some(p) = obs.privileged.as_mut() {

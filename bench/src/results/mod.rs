@@ -2,5 +2,7 @@
 //! reporters, one small file per format.
 
 pub mod manifest;
+pub mod plots;
 pub mod rows;
 pub mod summary;
+pub mod video;
