@@ -4,6 +4,7 @@
 
 mod common;
 mod loopback;
+mod ws_loopback;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -11,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use common::assets;
 use loopback::{serve, Behaviour};
-use sinkbench_bench::policy_spec::PolicySpec;
+use sinkbench_bench::policy_spec::{ModelSettings, PolicySpec};
 use sinkbench_bench::results::rows::{read_rows, TIME_COLUMNS};
 use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
 use sinkbench_bench::trial::{run_trial, RenderMode, TrialConfig};
@@ -425,4 +426,35 @@ fn videos_have_one_captioned_frame_per_step() {
         !out.join("images").exists(),
         "videos do not write the PNGs of --save-images"
     );
+}
+
+/// `--policy remote --url ws://...`: an openpi server's chunks drive whole trials, one request
+/// per `--replan-every` steps, and a server that hangs up after each answer loses no trial.
+#[test]
+fn trials_run_over_openpi_servers() {
+    let s = ws_loopback::serve_ws(|n| {
+        if n % 3 == 2 {
+            ws_loopback::Behaviour::AnswerThenClose
+        } else {
+            ws_loopback::Behaviour::Chunk(8)
+        }
+    });
+    let settings = ModelSettings {
+        replan_every: Some(4),
+        ..Default::default()
+    };
+    let spec = PolicySpec::with_model("remote", None, std::slice::from_ref(&s.url), 5.0, &settings)
+        .unwrap();
+    let out = tmp("openpi");
+    let mut opts = options(out.clone(), 2, 2);
+    opts.tasks = vec!["run_pick_cube".into()];
+    opts.trial = TrialConfig::default(); // the server gets camera images
+    let r = evaluate(&opts, &spec, assets()).unwrap();
+    assert_eq!(r.failed, 0, "{:?}", r.rows);
+    for row in &r.rows {
+        assert_eq!((row.steps, row.termination.as_str()), (30, "max_steps"));
+    }
+    // 30 steps, a new chunk every 4 (a hung-up answer holds one action): at least 8 requests
+    // per trial.
+    assert!(s.requests.load(std::sync::atomic::Ordering::SeqCst) >= 16);
 }

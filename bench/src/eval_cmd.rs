@@ -45,7 +45,12 @@ pub struct EvalArgs {
     /// Generation budget of in-process models (default: 7 for openvla, 1024 for the others).
     #[arg(long)]
     pub max_new_tokens: Option<usize>,
-    /// Policy server URL for `remote` (repeatable; trials are spread over them).
+    /// openpi servers: actions played from each returned chunk before asking again (default:
+    /// the whole chunk).
+    #[arg(long)]
+    pub replan_every: Option<usize>,
+    /// Policy server URL for `remote` (repeatable; trials are spread over them):
+    /// `http://HOST:8000/act` for OpenVLA's deploy.py, `ws://HOST:8000` for openpi servers.
     #[arg(long = "url")]
     pub urls: Vec<String>,
     /// Seconds a remote policy may take per step before the try fails.
@@ -99,6 +104,7 @@ impl Default for EvalArgs {
             unnorm_key: "bridge_orig".into(),
             freeze_every: None,
             max_new_tokens: None,
+            replan_every: None,
             urls: Vec::new(),
             timeout: 30.0,
             trials: 10,
@@ -154,6 +160,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             freeze_every: args.freeze_every,
             prompt_template: None,
         },
+        replan_every: args.replan_every,
     };
     let spec = PolicySpec::with_model(
         &args.policy,

@@ -7,16 +7,20 @@ use anyhow::{bail, Context, Result};
 use sinkbench_policies::expert::ExpertPolicy;
 use sinkbench_policies::fakes::{RandomPolicy, ReplayPolicy, ZeroPolicy};
 use sinkbench_policies::prismatic::{checkpoint_hash, Preset, PrismaticVla, VlaOptions, VlaPolicy};
-use sinkbench_policies::remote::{RemoteClient, RemoteOptions, RemotePolicy};
+use sinkbench_policies::remote::{
+    OpenPiClient, OpenPiOptions, OpenPiPolicy, RemoteClient, RemoteOptions, RemotePolicy,
+};
 use sinkbench_policies::{Policy, PolicyId};
 
-/// How the in-process models (`openvla`, `ecot`, `ecot-gt`, `rad`) run.
+/// How the in-process models (`openvla`, `ecot`, `ecot-gt`, `rad`) and openpi servers run.
 #[derive(Clone, Debug, Default)]
 pub struct ModelSettings {
     /// `cpu`, `cuda` or `cuda:N` (CUDA needs the `cuda` feature); empty means cpu.
     pub device: String,
     /// Prompting and decoding options.
     pub vla: VlaOptions,
+    /// openpi servers: actions played from each chunk before the next request (default all).
+    pub replan_every: Option<usize>,
 }
 
 /// The candle device a `--device` value names.
@@ -58,6 +62,7 @@ pub struct PolicySpec {
     name: String,
     replay: Option<Arc<ReplayPolicy>>,
     remote: Option<Arc<RemoteClient>>,
+    openpi: Option<Arc<OpenPiClient>>,
     vla: Option<InProcess>,
     /// The policies' id, known once the spec is built (every trial row carries it).
     id: Option<PolicyId>,
@@ -92,6 +97,7 @@ impl PolicySpec {
             name: name.to_string(),
             replay: None,
             remote: None,
+            openpi: None,
             vla: None,
             id: None,
         };
@@ -102,14 +108,31 @@ impl PolicySpec {
                 spec.replay = Some(Arc::new(ReplayPolicy::load(path)?));
             }
             "remote" => {
-                let client = RemoteClient::new(
-                    urls.to_vec(),
-                    RemoteOptions {
-                        timeout: std::time::Duration::from_secs_f64(timeout_s),
-                        ..Default::default()
-                    },
-                )?;
-                spec.remote = Some(Arc::new(client));
+                let timeout = std::time::Duration::from_secs_f64(timeout_s);
+                let ws = urls.iter().filter(|u| u.starts_with("ws://")).count();
+                if ws > 0 && ws < urls.len() {
+                    bail!("--url: mix of ws:// (openpi) and http:// (deploy.py) servers\nhint: one protocol per run");
+                }
+                if ws > 0 {
+                    let client = OpenPiClient::new(
+                        urls.to_vec(),
+                        OpenPiOptions {
+                            timeout,
+                            replan_every: model.replan_every,
+                            ..Default::default()
+                        },
+                    )?;
+                    spec.openpi = Some(Arc::new(client));
+                } else {
+                    let client = RemoteClient::new(
+                        urls.to_vec(),
+                        RemoteOptions {
+                            timeout,
+                            ..Default::default()
+                        },
+                    )?;
+                    spec.remote = Some(Arc::new(client));
+                }
             }
             "openvla" | "ecot" | "ecot-gt" | "rad" => {
                 let dir = checkpoint.with_context(|| {
@@ -152,9 +175,12 @@ impl PolicySpec {
             "zero" => Box::new(ZeroPolicy),
             "random" => Box::new(RandomPolicy::default()),
             "replay" => Box::new(self.replay.as_deref().cloned().expect("checked in new")),
-            "remote" => Box::new(RemotePolicy::new(
-                self.remote.clone().expect("checked in new"),
-            )),
+            "remote" => match &self.openpi {
+                Some(c) => Box::new(OpenPiPolicy::new(c.clone())),
+                None => Box::new(RemotePolicy::new(
+                    self.remote.clone().expect("checked in new"),
+                )),
+            },
             "openvla" | "ecot" | "ecot-gt" | "rad" => {
                 let v = self.vla.as_ref().expect("loaded in new");
                 Box::new(

@@ -193,6 +193,11 @@ pub fn parse_reply(text: &str) -> std::result::Result<([f64; 7], Option<String>)
         other => (other.clone(), None),
     };
     let values = json_numpy::decode_f64(&action_v)?;
+    Ok((check_action(&values)?, reasoning))
+}
+
+/// Checks that `values` is one Bridge action: seven finite values within physical bounds.
+pub(crate) fn check_action(values: &[f64]) -> std::result::Result<[f64; 7], String> {
     if values.len() != 7 {
         return Err(format!("{} values, expected 7", values.len()));
     }
@@ -204,10 +209,10 @@ pub fn parse_reply(text: &str) -> std::result::Result<([f64; 7], Option<String>)
             return Err(format!("component {i} = {v} is outside [{lo}, {hi}]"));
         }
     }
-    Ok((std::array::from_fn(|i| values[i]), reasoning))
+    Ok(std::array::from_fn(|i| values[i]))
 }
 
-fn short(s: &str) -> String {
+pub(crate) fn short(s: &str) -> String {
     let t: String = s.chars().take(120).collect();
     if t.len() < s.len() {
         format!("{t}...")
