@@ -41,6 +41,7 @@ pub fn pick_and_place(
             lift: 0.10,
             hold,
             clearance: 0.0,
+            obstacles: Vec::new(), // drive::pick_place knows the scene's
         },
     )?;
     let mut rec = Record {

@@ -46,6 +46,7 @@ fn run(t: &Task, place: [f64; 3], stop_at: Stage, hold_steps: usize) -> (TrialSc
             lift: 0.08,
             hold: 0.0,
             clearance: 0.0,
+            obstacles: Vec::new(), // drive::pick_place knows the scene's
         },
     )
     .unwrap();

@@ -66,6 +66,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             lift: 0.10,
             hold: 1.0,
             clearance: 0.0,
+            obstacles: Vec::new(), // drive::pick_place knows the scene's
         },
     )?;
     let wall = std::time::Instant::now();

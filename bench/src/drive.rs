@@ -8,7 +8,9 @@ use sinkbench_sim::{Action, SimAssets, World};
 use crate::observe::{grasp_hint, privileged, proprio};
 
 /// A pick and place of `goal.object` planned for `world`.
-pub fn pick_place(world: &World, assets: &SimAssets, goal: PickPlaceGoal) -> Result<PickPlace> {
+/// The goal's obstacles are the world's fixtures, whatever the caller set.
+pub fn pick_place(world: &World, assets: &SimAssets, mut goal: PickPlaceGoal) -> Result<PickPlace> {
+    goal.obstacles = world.fixture_aabbs().into_iter().map(|(_, b)| b).collect();
     let inst = world
         .objects()
         .iter()

@@ -46,6 +46,8 @@ pub struct Grasp {
     pub width: f64,
     /// Rotation from the shape spec's frame to the object frame (see [`ObjectModel::rest`]).
     pub rest: nalgebra::UnitQuaternion<f64>,
+    /// Whether the grasp may turn to any angle about the shape's axis (a ring's wall).
+    pub radial: bool,
 }
 
 impl ObjectModel {
@@ -63,6 +65,7 @@ impl ObjectModel {
                 yaw: g.yaw,
                 width: g.width,
                 rest,
+                radial: matches!(self.entry.shape, crate::catalog::ShapeSpec::Ring { .. }),
             }
         })
     }

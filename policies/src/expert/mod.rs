@@ -89,6 +89,7 @@ impl ExpertPolicy {
                         lift: LIFT,
                         hold: 0.0,
                         clearance,
+                        obstacles: plan.obstacles.clone(),
                     },
                 )?);
             }

@@ -74,6 +74,19 @@ const RETRY_YAWS: [f64; 3] = [0.35, -0.35, 0.7];
 const LOST_STEPS: usize = 2;
 /// Times a lost toy is picked up again.
 const MAX_REGRASPS: usize = 3;
+/// Turns tried round a radially symmetric object.
+const SPINS: usize = 24;
+/// Room from the fixtures beyond which a finger counts as free (m).
+const ROOM_ENOUGH: f64 = 0.02;
+/// Distance of an open finger's centre from the grasp point (m): half the 62 mm span plus
+/// half a pad.
+const FINGER_REACH: f64 = 0.036;
+/// Half the width of a finger (m).
+const FINGER_HALF: f64 = 0.009;
+/// Height over the object's bottom above which a fixture is in the fingers' way (m).
+const OBSTACLE_RISE: f64 = 0.012;
+/// Room traded for a radian of wrist twist (m/rad).
+const TWIST_COST: f64 = 0.003;
 /// Control steps allowed per waypoint before the plan gives up on it.
 const WAYPOINT_BUDGET: usize = 40;
 
@@ -116,6 +129,10 @@ pub struct PickPlaceGoal {
     pub hold: f64,
     /// Height (world z) the carried object's bottom must clear on the way.
     pub clearance: f64,
+    /// Fixture boxes `[x0, y0, z0, x1, y1, z1]` (world) the fingers must clear at the grasp
+    /// (the sink's walls): where a grasp can go anywhere round an object (a ring), it goes
+    /// where the fingers have the most room.
+    pub obstacles: Vec<[f64; 6]>,
 }
 
 /// The driver's state.
@@ -144,6 +161,8 @@ pub struct PickPlace {
     misses: usize,
     /// Times the toy was picked up again.
     regrasps: usize,
+    /// Turn of a radially symmetric grasp about the object's axis (rad), chosen per approach.
+    spin: f64,
 }
 
 impl PickPlace {
@@ -169,6 +188,7 @@ impl PickPlace {
             retries: 0,
             misses: 0,
             regrasps: 0,
+            spin: 0.0,
         })
     }
 
@@ -327,6 +347,75 @@ impl PickPlace {
         }
     }
 
+    /// The grasp point (world) and the base-frame closing direction for the grasp turned by
+    /// `spin` about the object's symmetry axis.
+    fn grasp_at(
+        &self,
+        world: View<'_>,
+        obj: &Isometry3<f64>,
+        spin: f64,
+    ) -> Result<(nalgebra::Point3<f64>, Vector3<f64>)> {
+        let axis = nalgebra::Unit::new_normalize(self.grasp.rest * Vector3::z());
+        let turn = UnitQuaternion::from_axis_angle(&axis, spin);
+        let mut point_world = obj * nalgebra::Point3::from(turn * self.grasp.point);
+        // A toy that rolled over carries its grasp point to its side: close on the
+        // middle of what is there instead.
+        if (obj.rotation * Vector3::z()).z < ROLLED_COS {
+            let (lo, hi) = world.object_aabb(&self.goal.object)?;
+            let c = (lo + hi) / 2.0;
+            point_world.x = c.x;
+            point_world.y = c.y;
+        }
+        // Closing direction in the base frame: horizontal and perpendicular to the
+        // object's (yawed) x axis, so that a toy that rolled about its long axis is
+        // still closed across; for an object standing on end, its y axis projected.
+        let in_base = world.base_pose().rotation.inverse()
+            * obj.rotation
+            * turn
+            * self.grasp.rest
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw);
+        let long = in_base * Vector3::x();
+        let dir = if long.xy().norm() > 0.3 {
+            Vector3::new(-long.y, long.x, 0.0)
+        } else {
+            in_base * Vector3::y()
+        };
+        Ok((point_world, dir))
+    }
+
+    /// For a grasp that may go anywhere round the object: the turn whose open fingers are
+    /// farthest from the fixtures (up to [`ROOM_ENOUGH`]), then the one needing the least
+    /// wrist twist.
+    fn roomiest_spin(&self, world: View<'_>, obj: &Isometry3<f64>) -> Result<f64> {
+        let (lo, _) = world.object_aabb(&self.goal.object)?;
+        let base = *world.base_pose();
+        let mut best = (f64::MIN, 0.0);
+        for k in 0..SPINS {
+            let spin = k as f64 * std::f64::consts::TAU / SPINS as f64;
+            let (p, dir) = self.grasp_at(world, obj, spin)?;
+            let d = (base.rotation * dir).xy().normalize();
+            let mut room = ROOM_ENOUGH;
+            for f in [p.xy() + d * FINGER_REACH, p.xy() - d * FINGER_REACH] {
+                for o in &self.goal.obstacles {
+                    if o[5] > lo.z + OBSTACLE_RISE {
+                        let dx = (o[0] - f.x).max(f.x - o[3]).max(0.0);
+                        let dy = (o[1] - f.y).max(f.y - o[4]).max(0.0);
+                        room = room.min((dx * dx + dy * dy).sqrt() - FINGER_HALF);
+                    }
+                }
+            }
+            let pb = base.inverse_transform_point(&p);
+            let natural = pb.y.atan2(pb.x);
+            let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
+            let twist = (nearest_mod_pi(raw, natural) - natural).abs();
+            let score = room - TWIST_COST * twist;
+            if score > best.0 {
+                best = (score, spin);
+            }
+        }
+        Ok(best.1)
+    }
+
     /// The base-frame end-effector target of the current stage.
     fn waypoint(
         &mut self,
@@ -338,28 +427,11 @@ impl PickPlace {
         match self.stage {
             Stage::Approach | Stage::Descend => {
                 let obj = world.object_pose(&self.goal.object)?;
-                let mut point_world = obj * nalgebra::Point3::from(self.grasp.point);
-                // A toy that rolled over carries its grasp point to its side: close on the
-                // middle of what is there instead.
-                if (obj.rotation * Vector3::z()).z < ROLLED_COS {
-                    let (lo, hi) = world.object_aabb(&self.goal.object)?;
-                    let c = (lo + hi) / 2.0;
-                    point_world.x = c.x;
-                    point_world.y = c.y;
+                let first = self.stage == Stage::Approach && self.steps_in_stage == 1;
+                if first && self.grasp.radial {
+                    self.spin = self.roomiest_spin(world, &obj)?;
                 }
-                // Closing direction in the base frame: horizontal and perpendicular to the
-                // object's (yawed) x axis, so that a toy that rolled about its long axis is
-                // still closed across; for an object standing on end, its y axis projected.
-                let in_base = world.base_pose().rotation.inverse()
-                    * obj.rotation
-                    * self.grasp.rest
-                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw);
-                let long = in_base * Vector3::x();
-                let dir = if long.xy().norm() > 0.3 {
-                    Vector3::new(-long.y, long.x, 0.0)
-                } else {
-                    in_base * Vector3::y()
-                };
+                let (point_world, dir) = self.grasp_at(world, &obj, self.spin)?;
                 let p = to_base(point_world.coords);
                 // Keep the yaw chosen when the approach began, so that re-planning each step
                 // never flips the wrist by half a turn.

@@ -18,6 +18,8 @@ pub struct GraspHint {
     pub width: f64,
     /// Rotation from the catalog shape's frame to the object frame (its resting tilt).
     pub rest: UnitQuaternion<f64>,
+    /// Whether the grasp may turn to any angle about the shape's axis (a ring's wall).
+    pub radial: bool,
 }
 
 /// An object of the task, as the expert knows it.
@@ -80,6 +82,9 @@ pub struct TaskPlan {
     /// Fixture footprints `[x0, y0, x1, y1]` (world) where nothing can be set down beside
     /// a reference: the sink, the stove.
     pub keep_out: Vec<[f64; 4]>,
+    /// Fixture boxes `[x0, y0, z0, x1, y1, z1]` (world): the sink's parts and the rest, which
+    /// open fingers must clear.
+    pub obstacles: Vec<[f64; 6]>,
 }
 
 impl TaskPlan {
