@@ -87,6 +87,15 @@ const FINGER_HALF: f64 = 0.009;
 const OBSTACLE_RISE: f64 = 0.012;
 /// Room traded for a radian of wrist twist (m/rad).
 const TWIST_COST: f64 = 0.003;
+/// Shifts of a long toy's grasp along it that are tried (m).
+const SLIDES: [f64; 7] = [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03];
+/// Room traded for a metre of shift from the catalog's grasp (m/m).
+const SLIDE_COST: f64 = 0.2;
+/// Room traded for a metre of reach beyond the catalog grasp's (m/m): the far edge of the
+/// workspace is where top-down grasps stop being reachable.
+const REACH_COST: f64 = 0.6;
+/// How far inside the toy's box a shifted grasp must stay (m).
+const ON_TOY: f64 = 0.012;
 /// Control steps allowed per waypoint before the plan gives up on it.
 const WAYPOINT_BUDGET: usize = 40;
 
@@ -163,6 +172,8 @@ pub struct PickPlace {
     regrasps: usize,
     /// Turn of a radially symmetric grasp about the object's axis (rad), chosen per approach.
     spin: f64,
+    /// Shift of the grasp along the object's long axis (m), chosen per approach.
+    slide: f64,
 }
 
 impl PickPlace {
@@ -189,6 +200,7 @@ impl PickPlace {
             misses: 0,
             regrasps: 0,
             spin: 0.0,
+            slide: 0.0,
         })
     }
 
@@ -348,16 +360,21 @@ impl PickPlace {
     }
 
     /// The grasp point (world) and the base-frame closing direction for the grasp turned by
-    /// `spin` about the object's symmetry axis.
+    /// `spin` about the object's symmetry axis and moved by `slide` along its long axis.
     fn grasp_at(
         &self,
         world: View<'_>,
         obj: &Isometry3<f64>,
         spin: f64,
+        slide: f64,
     ) -> Result<(nalgebra::Point3<f64>, Vector3<f64>)> {
         let axis = nalgebra::Unit::new_normalize(self.grasp.rest * Vector3::z());
         let turn = UnitQuaternion::from_axis_angle(&axis, spin);
-        let mut point_world = obj * nalgebra::Point3::from(turn * self.grasp.point);
+        let long_obj = self.grasp.rest
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.grasp.yaw)
+            * Vector3::x();
+        let point = turn * self.grasp.point + long_obj * slide;
+        let mut point_world = obj * nalgebra::Point3::from(point);
         // A toy that rolled over carries its grasp point to its side: close on the
         // middle of what is there instead.
         if (obj.rotation * Vector3::z()).z < ROLLED_COS {
@@ -383,16 +400,34 @@ impl PickPlace {
         Ok((point_world, dir))
     }
 
-    /// For a grasp that may go anywhere round the object: the turn whose open fingers are
-    /// farthest from the fixtures (up to [`ROOM_ENOUGH`]), then the one needing the least
-    /// wrist twist.
-    fn roomiest_spin(&self, world: View<'_>, obj: &Isometry3<f64>) -> Result<f64> {
-        let (lo, _) = world.object_aabb(&self.goal.object)?;
+    /// Where to close: the catalog's grasp unless its open fingers come near a fixture (the
+    /// sink's walls); then, round a ring (any turn) or along a long toy (a few centimetres
+    /// each way, staying on it), the grasp with the most room for the fingers, trading a
+    /// little room for less wrist twist, a grasp nearer the catalog's, or a shorter reach.
+    fn roomiest_grasp(&self, world: View<'_>, obj: &Isometry3<f64>) -> Result<(f64, f64)> {
+        let (lo, hi) = world.object_aabb(&self.goal.object)?;
         let base = *world.base_pose();
-        let mut best = (f64::MIN, 0.0);
-        for k in 0..SPINS {
-            let spin = k as f64 * std::f64::consts::TAU / SPINS as f64;
-            let (p, dir) = self.grasp_at(world, obj, spin)?;
+        let candidates: Vec<(f64, f64)> = if self.grasp.radial {
+            (0..SPINS)
+                .map(|k| (k as f64 * std::f64::consts::TAU / SPINS as f64, 0.0))
+                .collect()
+        } else {
+            SLIDES.iter().map(|&t| (0.0, t)).collect()
+        };
+        let reach = |p: &nalgebra::Point3<f64>| base.inverse_transform_point(p).coords.xy().norm();
+        let nominal = reach(&self.grasp_at(world, obj, 0.0, 0.0)?.0);
+        let mut best = (f64::MIN, 0.0, 0.0);
+        for (spin, slide) in candidates {
+            let (p, dir) = self.grasp_at(world, obj, spin, slide)?;
+            // A slid grasp must stay on the toy.
+            if slide != 0.0
+                && (p.x < lo.x + ON_TOY
+                    || p.x > hi.x - ON_TOY
+                    || p.y < lo.y + ON_TOY
+                    || p.y > hi.y - ON_TOY)
+            {
+                continue;
+            }
             let d = (base.rotation * dir).xy().normalize();
             let mut room = ROOM_ENOUGH;
             for f in [p.xy() + d * FINGER_REACH, p.xy() - d * FINGER_REACH] {
@@ -408,12 +443,13 @@ impl PickPlace {
             let natural = pb.y.atan2(pb.x);
             let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
             let twist = (nearest_mod_pi(raw, natural) - natural).abs();
-            let score = room - TWIST_COST * twist;
+            let farther = (reach(&p) - nominal).max(0.0);
+            let score = room - TWIST_COST * twist - SLIDE_COST * slide.abs() - REACH_COST * farther;
             if score > best.0 {
-                best = (score, spin);
+                best = (score, spin, slide);
             }
         }
-        Ok(best.1)
+        Ok((best.1, best.2))
     }
 
     /// The base-frame end-effector target of the current stage.
@@ -428,10 +464,10 @@ impl PickPlace {
             Stage::Approach | Stage::Descend => {
                 let obj = world.object_pose(&self.goal.object)?;
                 let first = self.stage == Stage::Approach && self.steps_in_stage == 1;
-                if first && self.grasp.radial {
-                    self.spin = self.roomiest_spin(world, &obj)?;
+                if first {
+                    (self.spin, self.slide) = self.roomiest_grasp(world, &obj)?;
                 }
-                let (point_world, dir) = self.grasp_at(world, &obj, self.spin)?;
+                let (point_world, dir) = self.grasp_at(world, &obj, self.spin, self.slide)?;
                 let p = to_base(point_world.coords);
                 // Keep the yaw chosen when the approach began, so that re-planning each step
                 // never flips the wrist by half a turn.
