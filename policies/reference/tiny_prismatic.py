@@ -150,12 +150,14 @@ def ls_apply_patch(module):
 
 
 class VisionBackbone(nn.Module):
-    def __init__(self):
+    def __init__(self, dino=None, siglip=None):
         super().__init__()
+        dino = DINO if dino is None else dino
+        siglip = SIGLIP if siglip is None else siglip
         self.featurizer = timm.create_model(TIMM_IDS[0], pretrained=False, num_classes=0,
-                                            img_size=224, **DINO)
+                                            img_size=224, **dino)
         self.fused_featurizer = timm.create_model(TIMM_IDS[1], pretrained=False, num_classes=0,
-                                                  img_size=224, **SIGLIP)
+                                                  img_size=224, **siglip)
         for vit in (self.featurizer, self.fused_featurizer):
             n = len(vit.blocks) - 2
             vit.forward = (lambda v, n: (lambda x: v.get_intermediate_layers(x, n={n})[0]))(vit, n)
@@ -183,10 +185,15 @@ class Projector(nn.Module):
 
 
 class TinyVla(nn.Module):
-    def __init__(self, text_config):
+    """OpenVLA's composition; `dino`/`siglip` override timm's sizes (the tiny ones by default,
+    `{}` for the real ones)."""
+
+    def __init__(self, text_config, dino=None, siglip=None):
         super().__init__()
-        self.vision_backbone = VisionBackbone()
-        self.projector = Projector(DINO["embed_dim"] + SIGLIP["embed_dim"], LLAMA["hidden_size"])
+        self.vision_backbone = VisionBackbone(dino, siglip)
+        vision_dim = (self.vision_backbone.featurizer.embed_dim
+                      + self.vision_backbone.fused_featurizer.embed_dim)
+        self.projector = Projector(vision_dim, text_config.hidden_size)
         self.language_model = LlamaForCausalLM(text_config)
 
     def multimodal_embeds(self, pixel_values, input_ids):

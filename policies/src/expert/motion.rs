@@ -94,6 +94,9 @@ const SLIDE_COST: f64 = 0.2;
 /// Room traded for a metre of reach beyond the catalog grasp's (m/m): the far edge of the
 /// workspace is where top-down grasps stop being reachable.
 const REACH_COST: f64 = 0.6;
+/// Widest toy whose grasp may shift (m): at 45 mm the 52 mm opening leaves no margin for a
+/// profile that widens away from the catalog's grasp (the controller's handles).
+const MAX_SLIDE_WIDTH: f64 = 0.045;
 /// How far inside the toy's box a shifted grasp must stay (m).
 const ON_TOY: f64 = 0.012;
 /// Control steps allowed per waypoint before the plan gives up on it.
@@ -411,8 +414,10 @@ impl PickPlace {
             (0..SPINS)
                 .map(|k| (k as f64 * std::f64::consts::TAU / SPINS as f64, 0.0))
                 .collect()
-        } else {
+        } else if self.grasp.width < MAX_SLIDE_WIDTH {
             SLIDES.iter().map(|&t| (0.0, t)).collect()
+        } else {
+            vec![(0.0, 0.0)]
         };
         let reach = |p: &nalgebra::Point3<f64>| base.inverse_transform_point(p).coords.xy().norm();
         let nominal = reach(&self.grasp_at(world, obj, 0.0, 0.0)?.0);
