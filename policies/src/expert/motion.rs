@@ -505,7 +505,13 @@ impl PickPlace {
                 Ok(top_down(target, self.yaw))
             }
             Stage::Lift => {
-                let z = to_base(Vector3::new(0.0, 0.0, self.grasp_z + self.goal.lift)).z;
+                // Straight up until the toy clears the tallest fixture on the way (the sink's
+                // rim): a carry that rose while it moved would knock the toy against the rim.
+                let mut z_world = self.grasp_z + self.goal.lift;
+                if self.goal.place.is_some() {
+                    z_world = z_world.max(self.goal.clearance + self.ee_over_bottom);
+                }
+                let z = to_base(Vector3::new(0.0, 0.0, z_world)).z;
                 Ok(top_down(Vector3::new(current.x, current.y, z), self.yaw))
             }
             Stage::Carry | Stage::Lower => {
