@@ -57,7 +57,7 @@ pub fn grasp_hint(model: &ObjectModel) -> Option<GraspHint> {
         yaw: g.yaw,
         width: g.width,
         rest: g.rest,
-        radial: g.radial,
+        turn_step: g.turn_step,
     })
 }
 

@@ -46,8 +46,25 @@ pub struct Grasp {
     pub width: f64,
     /// Rotation from the shape spec's frame to the object frame (see [`ObjectModel::rest`]).
     pub rest: nalgebra::UnitQuaternion<f64>,
-    /// Whether the grasp may turn to any angle about the shape's axis (a ring's wall).
-    pub radial: bool,
+    /// The angle by which the grasp may turn about the shape's z axis and stay the same grasp
+    /// (its symmetry): any angle for a ring (reported as 15 degrees, the step worth trying),
+    /// 90 degrees for a square block; None otherwise.
+    pub turn_step: Option<f64>,
+}
+
+/// The symmetry step of a catalog shape about its z axis (see [`Grasp::turn_step`]).
+fn turn_step(shape: &crate::catalog::ShapeSpec) -> Option<f64> {
+    use crate::catalog::ShapeSpec;
+    let any = std::f64::consts::PI / 12.0;
+    match shape {
+        // Bottles and cans turn only the wrist: measured no better on the suites, so left
+        // to the catalog's grasp.
+        ShapeSpec::Ring { .. } => Some(any),
+        ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 0.002 => {
+            Some(std::f64::consts::FRAC_PI_2)
+        }
+        _ => None,
+    }
 }
 
 impl ObjectModel {
@@ -65,7 +82,7 @@ impl ObjectModel {
                 yaw: g.yaw,
                 width: g.width,
                 rest,
-                radial: matches!(self.entry.shape, crate::catalog::ShapeSpec::Ring { .. }),
+                turn_step: turn_step(&self.entry.shape),
             }
         })
     }

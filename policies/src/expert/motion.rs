@@ -74,8 +74,8 @@ const RETRY_YAWS: [f64; 3] = [0.35, -0.35, 0.7];
 const LOST_STEPS: usize = 2;
 /// Times a lost toy is picked up again.
 const MAX_REGRASPS: usize = 3;
-/// Turns tried round a radially symmetric object.
-const SPINS: usize = 24;
+/// Cosine of the tilt under which a shape's axis counts as upright (25 degrees).
+const UPRIGHT_COS: f64 = 0.9;
 /// Room from the fixtures beyond which a finger counts as free (m).
 const ROOM_ENOUGH: f64 = 0.02;
 /// Distance of an open finger's centre from the grasp point (m): half the 62 mm span plus
@@ -173,7 +173,7 @@ pub struct PickPlace {
     misses: usize,
     /// Times the toy was picked up again.
     regrasps: usize,
-    /// Turn of a radially symmetric grasp about the object's axis (rad), chosen per approach.
+    /// Turn of a symmetric grasp about the object's axis (rad), chosen per approach.
     spin: f64,
     /// Shift of the grasp along the object's long axis (m), chosen per approach.
     slide: f64,
@@ -404,16 +404,19 @@ impl PickPlace {
     }
 
     /// Where to close: the catalog's grasp unless its open fingers come near a fixture (the
-    /// sink's walls); then, round a ring (any turn) or along a long toy (a few centimetres
+    /// sink's walls); then, turned by the toy's symmetry (a ring, a block) or along a long toy (a few centimetres
     /// each way, staying on it), the grasp with the most room for the fingers, trading a
     /// little room for less wrist twist, a grasp nearer the catalog's, or a shorter reach.
     fn roomiest_grasp(&self, world: View<'_>, obj: &Isometry3<f64>) -> Result<(f64, f64)> {
         let (lo, hi) = world.object_aabb(&self.goal.object)?;
         let base = *world.base_pose();
-        let candidates: Vec<(f64, f64)> = if self.grasp.radial {
-            (0..SPINS)
-                .map(|k| (k as f64 * std::f64::consts::TAU / SPINS as f64, 0.0))
-                .collect()
+        // Turns are about the shape's axis, which must stand upright (a bottle on its side is
+        // not symmetric about the vertical).
+        let upright = (obj.rotation * self.grasp.rest * Vector3::z()).z > UPRIGHT_COS;
+        let turn_step = self.grasp.turn_step.filter(|_| upright);
+        let candidates: Vec<(f64, f64)> = if let Some(step) = turn_step {
+            let n = (std::f64::consts::TAU / step).round().max(1.0) as usize;
+            (0..n).map(|k| (k as f64 * step, 0.0)).collect()
         } else if self.grasp.width < MAX_SLIDE_WIDTH {
             SLIDES.iter().map(|&t| (0.0, t)).collect()
         } else {

@@ -18,8 +18,9 @@ pub struct GraspHint {
     pub width: f64,
     /// Rotation from the catalog shape's frame to the object frame (its resting tilt).
     pub rest: UnitQuaternion<f64>,
-    /// Whether the grasp may turn to any angle about the shape's axis (a ring's wall).
-    pub radial: bool,
+    /// The angle by which the grasp may turn about the shape's axis and stay the same grasp:
+    /// a step of 15 degrees for rings, 90 for square blocks.
+    pub turn_step: Option<f64>,
 }
 
 /// An object of the task, as the expert knows it.
