@@ -11,7 +11,7 @@ use serde_json::Value;
 use sinkbench_policies::prismatic::{
     checkpoint_hash, ModelError, Preset, PrismaticVla, VlaOptions, VlaPolicy,
 };
-use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, Proprio};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot")
@@ -202,21 +202,13 @@ fn golden_resize_matches_pil_bicubic_within_two_levels() {
 }
 
 fn observation(rgb: Vec<u8>, w: u32, h: u32, instruction: &str, step: u32) -> Observation {
-    Observation {
-        step,
-        instruction: instruction.into(),
-        images: vec![CameraImage {
-            name: "primary".into(),
-            width: w,
-            height: h,
-            rgb,
-        }],
-        proprio: Proprio {
-            ee_pose: Default::default(),
-            gripper: 1.0,
-        },
-        privileged: None,
-    }
+    let image = CameraImage {
+        name: "primary".into(),
+        width: w,
+        height: h,
+        rgb,
+    };
+    Observation::from_camera(step, instruction, image)
 }
 
 fn episode(instruction: &str) -> EpisodeInfo {

@@ -12,7 +12,7 @@ use std::time::Duration;
 use sinkbench_policies::remote::msgpack_numpy::{self as mp, NdArray};
 use sinkbench_policies::remote::openpi::parse_chunk;
 use sinkbench_policies::remote::{OpenPiClient, OpenPiOptions, OpenPiPolicy};
-use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, PolicyError, Proprio};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, PolicyError};
 use ws_loopback::{dx, serve_ws, Behaviour};
 
 fn fixture(name: &str) -> Vec<u8> {
@@ -25,21 +25,15 @@ fn fixture(name: &str) -> Vec<u8> {
 }
 
 fn observation(side: u32, rgb: Vec<u8>) -> Observation {
-    Observation {
-        step: 0,
-        instruction: "put the carrot on the plate".into(),
-        images: vec![CameraImage {
-            name: "primary".into(),
-            width: side,
-            height: side,
-            rgb,
-        }],
-        proprio: Proprio {
-            ee_pose: Default::default(),
-            gripper: 0.0,
-        },
-        privileged: None,
-    }
+    let image = CameraImage {
+        name: "primary".into(),
+        width: side,
+        height: side,
+        rgb,
+    };
+    let mut obs = Observation::from_camera(0, "put the carrot on the plate", image);
+    obs.proprio.gripper = 0.0; // the state the Python fixture was written with: all zeros
+    obs
 }
 
 fn episode(trial: u32) -> EpisodeInfo {

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sinkbench_bench::policy_spec::model_device;
 use sinkbench_policies::prismatic::{checkpoint_hash, Preset, PrismaticVla, VlaOptions, VlaPolicy};
-use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, Proprio};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 
 /// Options of `sinkbench vla`.
 #[derive(Args, Debug)]
@@ -69,21 +69,13 @@ pub fn run(args: &VlaArgs) -> Result<()> {
         control_hz: 5.0,
         plan: None,
     })?;
-    let obs = Observation {
-        step: 0,
-        instruction: args.instruction.clone(),
-        images: vec![CameraImage {
-            name: "primary".into(),
-            width,
-            height,
-            rgb: img.into_raw(),
-        }],
-        proprio: Proprio {
-            ee_pose: Default::default(),
-            gripper: 1.0,
-        },
-        privileged: None,
+    let image = CameraImage {
+        name: "primary".into(),
+        width,
+        height,
+        rgb: img.into_raw(),
     };
+    let obs = Observation::from_camera(0, &args.instruction, image);
     let t1 = Instant::now();
     let step = policy.act(&obs)?;
     let step_s = t1.elapsed().as_secs_f64();

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use candle_core::Device;
 use criterion::{criterion_group, criterion_main, Criterion};
 use sinkbench_policies::prismatic::{Preset, PrismaticVla, VlaOptions, VlaPolicy};
-use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy, Proprio};
+use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 
 const INSTRUCTION: &str = "put the carrot on the plate";
 
@@ -19,21 +19,13 @@ fn bench(c: &mut Criterion) {
     let model = Arc::new(PrismaticVla::load(&dir, &Device::Cpu).expect("fixture loads"));
     let img = image::open(dir.join("image.png")).unwrap().to_rgb8();
     let (width, height) = img.dimensions();
-    let obs = Observation {
-        step: 0,
-        instruction: INSTRUCTION.into(),
-        images: vec![CameraImage {
-            name: "primary".into(),
-            width,
-            height,
-            rgb: img.into_raw(),
-        }],
-        proprio: Proprio {
-            ee_pose: Default::default(),
-            gripper: 1.0,
-        },
-        privileged: None,
+    let image = CameraImage {
+        name: "primary".into(),
+        width,
+        height,
+        rgb: img.into_raw(),
     };
+    let obs = Observation::from_camera(0, INSTRUCTION, image);
     let episode = EpisodeInfo {
         task: "bench".into(),
         instruction: INSTRUCTION.into(),

@@ -100,6 +100,21 @@ pub struct Observation {
 }
 
 impl Observation {
+    /// What a policy that only looks is given: one camera image, the arm at rest (identity
+    /// pose, gripper open), no privileged state. For running a model on a stored image.
+    pub fn from_camera(step: u32, instruction: &str, image: CameraImage) -> Self {
+        Observation {
+            step,
+            instruction: instruction.to_string(),
+            images: vec![image],
+            proprio: Proprio {
+                ee_pose: Isometry3::identity(),
+                gripper: 1.0,
+            },
+            privileged: None,
+        }
+    }
+
     /// The primary camera image.
     pub fn primary(&self) -> Option<&CameraImage> {
         self.images.first()

@@ -15,6 +15,7 @@ use crate::observation::Observation;
 use crate::policy::{EpisodeInfo, Policy, PolicyId, Step};
 
 use super::json_numpy;
+use super::retry::{first_server, remote_id, with_retries};
 
 /// Transport options.
 #[derive(Clone, Debug)]
@@ -116,30 +117,9 @@ impl RemoteClient {
             body["unnorm_key"] = json!(k);
         }
         let body = body.to_string();
-        let attempts = self.options.retries + 1;
-        let mut last: Option<PolicyError> = None;
-        let mut backoff = self.options.backoff;
-        for attempt in 0..attempts {
-            let url = &self.urls[(first + attempt as usize) % self.urls.len()];
-            match self.once(url, &body) {
-                Ok(r) => return Ok(r),
-                Err(e) => last = Some(e),
-            }
-            if attempt + 1 < attempts {
-                std::thread::sleep(backoff);
-                backoff *= 2;
-            }
-        }
-        Err(match last {
-            Some(PolicyError::Transport { url, message }) => PolicyError::Transport {
-                url,
-                message: format!("{message} (after {attempts} attempts)"),
-            },
-            Some(e) => e,
-            None => PolicyError::Transport {
-                url: self.urls[0].clone(),
-                message: "no attempt made".into(),
-            },
+        let o = &self.options;
+        with_retries(&self.urls, first, o.retries, o.backoff, true, |url| {
+            self.once(url, &body)
         })
     }
 
@@ -242,10 +222,7 @@ impl RemotePolicy {
 
 impl Policy for RemotePolicy {
     fn id(&self) -> PolicyId {
-        PolicyId {
-            name: "remote".into(),
-            checkpoint: Some(self.client.urls.join(",")),
-        }
+        remote_id(&self.client.urls)
     }
 
     fn reasons(&self) -> bool {
@@ -254,7 +231,7 @@ impl Policy for RemotePolicy {
 
     fn reset(&mut self, ep: &EpisodeInfo) -> Result<()> {
         self.instruction = ep.instruction.clone();
-        self.first = ep.trial as usize + ep.task.len();
+        self.first = first_server(ep);
         Ok(())
     }
 

@@ -7,6 +7,7 @@ pub mod client;
 pub mod json_numpy;
 pub mod msgpack_numpy;
 pub mod openpi;
+pub mod retry;
 
 pub use client::{RemoteClient, RemoteOptions, RemotePolicy};
 pub use openpi::{OpenPiClient, OpenPiOptions, OpenPiPolicy};

@@ -20,6 +20,7 @@ use tungstenite::{Message, WebSocket};
 
 use super::client::{check_action, short};
 use super::msgpack_numpy::{self as mp, NdArray};
+use super::retry::{first_server, remote_id, with_retries};
 use crate::error::{PolicyError, Result};
 use crate::geometry::bridge_state;
 use crate::observation::Observation;
@@ -162,51 +163,29 @@ impl OpenPiClient {
         obs: &Value,
     ) -> Result<(Chunk, String)> {
         let bytes = mp::pack(obs);
-        let attempts = self.options.retries + 1;
-        let mut backoff = self.options.backoff;
-        let mut last = None;
-        for attempt in 0..attempts {
-            let url = &self.urls[(first + attempt as usize) % self.urls.len()];
+        let o = &self.options;
+        // A malformed reply is the server's answer, not a transport accident: not retried.
+        with_retries(&self.urls, first, o.retries, o.backoff, false, |url| {
             let result = (|| -> Result<Chunk> {
-                if conn.as_ref().is_none_or(|c| &c.url != url) {
+                if conn.as_ref().is_none_or(|c| c.url != url) {
                     *conn = Some(self.connect(url)?);
                 }
                 let c = conn.as_mut().expect("connected");
                 c.ws.send(Message::binary(bytes.clone()))
                     .map_err(|e| PolicyError::Transport {
-                        url: url.clone(),
+                        url: url.to_string(),
                         message: format!("send: {e}"),
                     })?;
-                let reply = read_reply(&mut c.ws, url, self.options.timeout)?;
+                let reply = read_reply(&mut c.ws, url, o.timeout)?;
                 parse_chunk(&reply).map_err(|message| PolicyError::BadReply {
-                    url: url.clone(),
+                    url: url.to_string(),
                     message,
                 })
             })();
-            match result {
-                Ok(chunk) => return Ok((chunk, url.clone())),
-                // A malformed reply is the server's answer, not a transport accident.
-                Err(e @ PolicyError::BadReply { .. }) => return Err(e),
-                Err(e) => {
-                    *conn = None;
-                    last = Some(e);
-                }
+            if matches!(result, Err(PolicyError::Transport { .. })) {
+                *conn = None;
             }
-            if attempt + 1 < attempts {
-                std::thread::sleep(backoff);
-                backoff *= 2;
-            }
-        }
-        Err(match last {
-            Some(PolicyError::Transport { url, message }) => PolicyError::Transport {
-                url,
-                message: format!("{message} (after {attempts} attempts)"),
-            },
-            Some(e) => e,
-            None => PolicyError::Transport {
-                url: self.urls[0].clone(),
-                message: "no attempt made".into(),
-            },
+            result.map(|chunk| (chunk, url.to_string()))
         })
     }
 }
@@ -320,10 +299,7 @@ impl OpenPiPolicy {
 
 impl Policy for OpenPiPolicy {
     fn id(&self) -> PolicyId {
-        PolicyId {
-            name: "remote".into(),
-            checkpoint: Some(self.client.urls.join(",")),
-        }
+        remote_id(&self.client.urls)
     }
 
     fn reasons(&self) -> bool {
@@ -332,7 +308,7 @@ impl Policy for OpenPiPolicy {
 
     fn reset(&mut self, ep: &EpisodeInfo) -> Result<()> {
         self.instruction = ep.instruction.clone();
-        self.first = ep.trial as usize + ep.task.len();
+        self.first = first_server(ep);
         self.queue.clear();
         self.text = None;
         Ok(())
