@@ -101,3 +101,40 @@ fn every_graspable_object_is_placed_in_the_sink() {
         .collect();
     assert!(failures.is_empty(), "failures:\n{}", failures.join("\n"));
 }
+
+/// A roll of tape against one of the sink's walls: the catalog grasp would put a finger on the
+/// wall, so the expert turns the grasp round the ring to where the fingers have room, and
+/// picks it up (before it knew the fixtures, it failed these trials).
+#[test]
+fn a_ring_against_a_sink_wall_is_grasped_from_its_free_side() {
+    use sinkbench_bench::runner::select_tasks;
+    use sinkbench_bench::trial::{run_trial, RenderMode, TrialConfig};
+    use sinkbench_policies::expert::ExpertPolicy;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tasks");
+    let cases = [("pick_up_tape", 9), ("pick_up_tape_new_scene", 2)];
+    let ids: Vec<String> = cases.iter().map(|(t, _)| t.to_string()).collect();
+    let tasks = select_tasks(&[dir], &ids, assets()).unwrap();
+    let config = TrialConfig {
+        render: RenderMode::Never,
+        ..Default::default()
+    };
+    for (id, trial) in cases {
+        let task = tasks.iter().find(|t| t.id == id).unwrap();
+        // The layout: a wall rising above the roll's bottom stands within 3 cm of it, inside
+        // the 3.7 cm by which the outer open finger of a grasp on the roll's wall reaches
+        // beyond the roll.
+        let ep = sinkbench_tasks::sample_episode(task, assets(), 0, trial).unwrap();
+        let mut w = World::build(assets(), &ep.scene, &SimSettings::default()).unwrap();
+        w.settle(0.4).unwrap();
+        let (lo, hi) = w.object_aabb("tape").unwrap();
+        let near = w.fixture_aabbs().into_iter().any(|(_, b)| {
+            let dx = (b[0] - hi.x).max(lo.x - b[3]).max(0.0);
+            let dy = (b[1] - hi.y).max(lo.y - b[4]).max(0.0);
+            b[5] > lo.z + 0.012 && (dx * dx + dy * dy).sqrt() < 0.03
+        });
+        assert!(near, "{id} trial {trial}: the roll is not against a wall");
+        let mut expert = ExpertPolicy::default();
+        let out = run_trial(task, assets(), &config, 0, trial, &mut expert).unwrap();
+        assert_eq!(out.score.score, 1.0, "{id} trial {trial}: {:?}", out.score);
+    }
+}
