@@ -48,9 +48,13 @@ pub struct Grasp {
     pub rest: nalgebra::UnitQuaternion<f64>,
     /// The angle by which the grasp may turn about the shape's z axis and stay the same grasp
     /// (its symmetry): any angle for a ring (reported as 15 degrees, the step worth trying),
-    /// 90 degrees for a square block; None otherwise.
+    /// 90 degrees for a square block (45 for a small one); None otherwise.
     pub turn_step: Option<f64>,
 }
+
+/// Widest diagonal of a square block that the open fingers (52 mm apart) close over from its
+/// corners (m).
+const DIAGONAL_FIT: f64 = 0.046;
 
 /// The symmetry step of a catalog shape about its z axis (see [`Grasp::turn_step`]).
 fn turn_step(shape: &crate::catalog::ShapeSpec) -> Option<f64> {
@@ -60,8 +64,14 @@ fn turn_step(shape: &crate::catalog::ShapeSpec) -> Option<f64> {
         // Bottles and cans turn only the wrist: measured no better on the suites, so left
         // to the catalog's grasp.
         ShapeSpec::Ring { .. } => Some(any),
+        // A square block: every quarter turn, and every eighth where its diagonal still fits
+        // between the open fingers with a margin (a corner grasp squares itself on closing).
         ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 0.002 => {
-            Some(std::f64::consts::FRAC_PI_2)
+            if size[0] * std::f64::consts::SQRT_2 < DIAGONAL_FIT {
+                Some(std::f64::consts::FRAC_PI_4)
+            } else {
+                Some(std::f64::consts::FRAC_PI_2)
+            }
         }
         _ => None,
     }
