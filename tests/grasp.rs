@@ -127,7 +127,7 @@ fn a_ring_against_a_sink_wall_is_grasped_from_its_free_side() {
         let mut w = World::build(assets(), &ep.scene, &SimSettings::default()).unwrap();
         w.settle(0.4).unwrap();
         let (lo, hi) = w.object_aabb("tape").unwrap();
-        let near = w.fixture_aabbs().into_iter().any(|(_, b)| {
+        let near = w.fixture_aabbs().into_iter().any(|b| {
             let dx = (b[0] - hi.x).max(lo.x - b[3]).max(0.0);
             let dy = (b[1] - hi.y).max(lo.y - b[4]).max(0.0);
             b[5] > lo.z + 0.012 && (dx * dx + dy * dy).sqrt() < 0.03

@@ -10,7 +10,7 @@ use crate::observe::{grasp_hint, privileged, proprio};
 /// A pick and place of `goal.object` planned for `world`.
 /// The goal's obstacles are the world's fixtures, whatever the caller set.
 pub fn pick_place(world: &World, assets: &SimAssets, mut goal: PickPlaceGoal) -> Result<PickPlace> {
-    goal.obstacles = world.fixture_aabbs().into_iter().map(|(_, b)| b).collect();
+    goal.obstacles = world.fixture_aabbs();
     let inst = world
         .objects()
         .iter()

@@ -85,7 +85,7 @@ pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskP
             footprint(SINK_POSITION, SINK_SIZE),
             footprint(STOVE_POSITION, STOVE_SIZE),
         ],
-        obstacles: world.fixture_aabbs().into_iter().map(|(_, b)| b).collect(),
+        obstacles: world.fixture_aabbs(),
     })
 }
 

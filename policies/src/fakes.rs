@@ -147,7 +147,11 @@ impl Policy for ReplayPolicy {
 
 /// A short content hash (`sha256:` and the first 16 hex digits) for checkpoint ids.
 pub fn content_hash(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    let hex: String = d.iter().take(8).map(|b| format!("{b:02x}")).collect();
+    short_digest(&Sha256::digest(bytes))
+}
+
+/// `sha256:` and the first 16 hex digits of a sha256 digest.
+pub fn short_digest(digest: &[u8]) -> String {
+    let hex: String = digest.iter().take(8).map(|b| format!("{b:02x}")).collect();
     format!("sha256:{hex}")
 }

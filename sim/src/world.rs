@@ -387,25 +387,15 @@ impl World {
 
     /// World AABBs `[x0, y0, z0, x1, y1, z1]` of the fixture colliders (counter, sink parts,
     /// stove, walls; not the floor): the obstacles a privileged planner steers fingers clear of.
-    pub fn fixture_aabbs(&self) -> Vec<(String, [f64; 6])> {
+    pub fn fixture_aabbs(&self) -> Vec<[f64; 6]> {
         self.fixtures
             .iter()
             .filter(|(k, _)| k != FLOOR)
-            .map(|(k, h)| {
+            .map(|(_, h)| {
                 let c = &self.physics.colliders[*h];
                 let a = c.shape().compute_aabb(c.position());
                 let (mn, mx) = (a.mins, a.maxs);
-                (
-                    k.clone(),
-                    [
-                        mn.x as f64,
-                        mn.y as f64,
-                        mn.z as f64,
-                        mx.x as f64,
-                        mx.y as f64,
-                        mx.z as f64,
-                    ],
-                )
+                [mn.x, mn.y, mn.z, mx.x, mx.y, mx.z].map(f64::from)
             })
             .collect()
     }

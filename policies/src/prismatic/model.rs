@@ -137,11 +137,16 @@ impl PrismaticVla {
 
     /// Each backbone's normalized pixels `[1, 3, 224, 224]` of an RGB image of any size.
     pub fn pixel_values(&self, rgb: &[u8], width: u32, height: u32) -> Result<Vec<Tensor>> {
+        // Both backbones take 224x224: resize once per size, not once per backbone.
+        let mut resized: Vec<(usize, Vec<u8>)> = Vec::new();
         self.backbones
             .iter()
             .map(|(_, t)| {
-                let resized = resize_rgb(rgb, width, height, t.size as u32)?;
-                t.apply(&resized, &self.device, self.dtype)
+                if !resized.iter().any(|(s, _)| *s == t.size) {
+                    resized.push((t.size, resize_rgb(rgb, width, height, t.size as u32)?));
+                }
+                let (_, img) = resized.iter().find(|(s, _)| *s == t.size).expect("resized");
+                t.apply(img, &self.device, self.dtype)
             })
             .collect()
     }

@@ -308,11 +308,5 @@ pub fn checkpoint_hash(dir: &Path) -> std::io::Result<String> {
             hasher.update(&buf[..n]);
         }
     }
-    let hex: String = hasher
-        .finalize()
-        .iter()
-        .take(8)
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    Ok(format!("sha256:{hex}"))
+    Ok(crate::fakes::short_digest(&hasher.finalize()))
 }

@@ -37,14 +37,23 @@ impl NdArray {
 
     /// Elements as f64, for the numeric dtypes a policy server returns.
     pub fn to_f64(&self) -> Result<Vec<f64>, String> {
-        let n: usize = self.shape.iter().product();
-        let width = match self.dtype.as_str() {
-            "<f8" | "<i8" | "<u8" => 8,
-            "<f4" | "<i4" | "<u4" => 4,
-            "<f2" | "<i2" | "<u2" => 2,
-            "|u1" | "|i1" | "|b1" => 1,
+        // One decoder per dtype, with its element width.
+        let decode: (usize, fn(&[u8]) -> f64) = match self.dtype.as_str() {
+            "<f8" => (8, |b| f64::from_le_bytes(b.try_into().expect("8"))),
+            "<f4" => (4, |b| f32::from_le_bytes(b.try_into().expect("4")) as f64),
+            "<f2" => (2, |b| half_to_f64(u16::from_le_bytes([b[0], b[1]]))),
+            "<i8" => (8, |b| i64::from_le_bytes(b.try_into().expect("8")) as f64),
+            "<u8" => (8, |b| u64::from_le_bytes(b.try_into().expect("8")) as f64),
+            "<i4" => (4, |b| i32::from_le_bytes(b.try_into().expect("4")) as f64),
+            "<u4" => (4, |b| u32::from_le_bytes(b.try_into().expect("4")) as f64),
+            "<i2" => (2, |b| i16::from_le_bytes([b[0], b[1]]) as f64),
+            "<u2" => (2, |b| u16::from_le_bytes([b[0], b[1]]) as f64),
+            "|i1" => (1, |b| b[0] as i8 as f64),
+            "|u1" | "|b1" => (1, |b| b[0] as f64),
             other => return Err(format!("dtype `{other}` is not a little-endian number")),
         };
+        let (width, value) = decode;
+        let n: usize = self.shape.iter().product();
         if self.data.len() != n * width {
             return Err(format!(
                 "{} bytes for shape {:?} of {}",
@@ -53,34 +62,7 @@ impl NdArray {
                 self.dtype
             ));
         }
-        let c = self.data.chunks_exact(width);
-        Ok(match self.dtype.as_str() {
-            "<f8" => c
-                .map(|b| f64::from_le_bytes(b.try_into().expect("8")))
-                .collect(),
-            "<f4" => c
-                .map(|b| f32::from_le_bytes(b.try_into().expect("4")) as f64)
-                .collect(),
-            "<f2" => c
-                .map(|b| half_to_f64(u16::from_le_bytes([b[0], b[1]])))
-                .collect(),
-            "<i8" => c
-                .map(|b| i64::from_le_bytes(b.try_into().expect("8")) as f64)
-                .collect(),
-            "<u8" => c
-                .map(|b| u64::from_le_bytes(b.try_into().expect("8")) as f64)
-                .collect(),
-            "<i4" => c
-                .map(|b| i32::from_le_bytes(b.try_into().expect("4")) as f64)
-                .collect(),
-            "<u4" => c
-                .map(|b| u32::from_le_bytes(b.try_into().expect("4")) as f64)
-                .collect(),
-            "<i2" => c.map(|b| i16::from_le_bytes([b[0], b[1]]) as f64).collect(),
-            "<u2" => c.map(|b| u16::from_le_bytes([b[0], b[1]]) as f64).collect(),
-            "|i1" => c.map(|b| b[0] as i8 as f64).collect(),
-            _ => c.map(|b| b[0] as f64).collect(),
-        })
+        Ok(self.data.chunks_exact(width).map(value).collect())
     }
 }
 

@@ -166,26 +166,30 @@ impl OpenPiClient {
         let o = &self.options;
         // A malformed reply is the server's answer, not a transport accident: not retried.
         with_retries(&self.urls, first, o.retries, o.backoff, false, |url| {
-            let result = (|| -> Result<Chunk> {
-                if conn.as_ref().is_none_or(|c| c.url != url) {
-                    *conn = Some(self.connect(url)?);
-                }
-                let c = conn.as_mut().expect("connected");
-                c.ws.send(Message::binary(bytes.clone()))
-                    .map_err(|e| PolicyError::Transport {
-                        url: url.to_string(),
-                        message: format!("send: {e}"),
-                    })?;
-                let reply = read_reply(&mut c.ws, url, o.timeout)?;
-                parse_chunk(&reply).map_err(|message| PolicyError::BadReply {
-                    url: url.to_string(),
-                    message,
-                })
-            })();
+            let result = self.exchange(conn, url, &bytes);
+            // A connection that failed is not reused.
             if matches!(result, Err(PolicyError::Transport { .. })) {
                 *conn = None;
             }
             result.map(|chunk| (chunk, url.to_string()))
+        })
+    }
+
+    /// One request on `url`: connects when `conn` is not open to it, sends, reads the reply.
+    fn exchange(&self, conn: &mut Option<Connection>, url: &str, bytes: &[u8]) -> Result<Chunk> {
+        if conn.as_ref().is_none_or(|c| c.url != url) {
+            *conn = Some(self.connect(url)?);
+        }
+        let c = conn.as_mut().expect("connected");
+        c.ws.send(Message::binary(bytes.to_vec()))
+            .map_err(|e| PolicyError::Transport {
+                url: url.to_string(),
+                message: format!("send: {e}"),
+            })?;
+        let reply = read_reply(&mut c.ws, url, self.options.timeout)?;
+        parse_chunk(&reply).map_err(|message| PolicyError::BadReply {
+            url: url.to_string(),
+            message,
         })
     }
 }
