@@ -68,6 +68,16 @@ const STALL_XY_GRASP: f64 = 0.002;
 const STALL_REACH: f64 = 0.02;
 /// Height above the grasp at which stopped fingers count as blocked (m).
 const BLOCKED_ABOVE: f64 = 0.008;
+/// Height above the grasp (m) within which a toy touching both open pads is closed on.
+const WEDGED_ABOVE: f64 = 0.012;
+/// Steps a descent may take (about twice a clear one) before it counts as blocked.
+const DESCENT_BUDGET: usize = 14;
+/// Steps without motion after which a waypoint the arm cannot quite reach counts as reached.
+const SETTLE_STEPS: usize = 5;
+/// Turn error (rad) a settled arm may keep: 5 degrees.
+const SETTLE_ANGLE: f64 = 0.09;
+/// A descent that stops this far (m) beside the grasp point has been pushed off it.
+const BLOCKED_ASIDE: f64 = 0.005;
 /// Yaw turns of the retries after a blocked descent (rad).
 const RETRY_YAWS: [f64; 3] = [0.35, -0.35, 0.7];
 /// Steps without both fingers on a held toy after which it counts as lost.
@@ -167,6 +177,8 @@ pub struct PickPlace {
     carry_offset: nalgebra::Vector2<f64>,
     /// End-effector position at the previous step of this stage.
     last_ee: Option<Vector3<f64>>,
+    /// Consecutive steps of this stage in which the end-effector did not move.
+    still_steps: usize,
     /// Descents retried after being blocked.
     retries: usize,
     /// Consecutive held steps without both fingers on the toy.
@@ -199,6 +211,7 @@ impl PickPlace {
             hold_steps,
             carry_offset: nalgebra::Vector2::zeros(),
             last_ee: None,
+            still_steps: 0,
             retries: 0,
             misses: 0,
             regrasps: 0,
@@ -254,6 +267,7 @@ impl PickPlace {
         self.steps_in_stage = 0;
         self.target = None;
         self.last_ee = None;
+        self.still_steps = 0;
     }
 
     fn act_in_stage(&mut self, world: View<'_>) -> Result<Option<[f64; 7]>> {
@@ -315,6 +329,7 @@ impl PickPlace {
                     .unwrap_or(f64::MAX);
                 self.last_ee = Some(ee.translation.vector);
                 let stopped = self.steps_in_stage > 3 && moved < STALL_MOTION;
+                self.still_steps = if stopped { self.still_steps + 1 } else { 0 };
                 // Lowering ends when the toy is down, whatever the arm's height: pressing a toy
                 // into the floor only launches it.
                 if self.stage == Stage::Lower {
@@ -325,14 +340,34 @@ impl PickPlace {
                             return Ok(None);
                         }
                     }
+                    // Or when it rests on something above that surface (a toy put there
+                    // before): lowering further only presses.
+                    if self.still_steps >= SETTLE_STEPS {
+                        self.advance();
+                        return Ok(None);
+                    }
                 }
                 // Fingers that stop above the grasp have landed on the toy or a wall: back up
                 // and come down again turned, a few times, before closing on whatever is there.
+                // Fingers that stop beside it are pressed against the toy's flank or the floor
+                // (a tilted toy deflected them on the way down): closing there misses, so they
+                // come down again too.
+                // A descent still short after many steps is creeping along the toy's flank:
+                // the same.
+                let aside = dp.xy().norm() > BLOCKED_ASIDE;
+                // A toy already between both pads near the grasp height (a carrot wedged in
+                // the open fingers, pushed up as they descend) is as grasped as it will get:
+                // close (backing up would drag it along).
                 if self.stage == Stage::Descend
-                    && stopped
-                    && dp.z < -BLOCKED_ABOVE
-                    && self.retries < RETRY_YAWS.len()
+                    && dp.z > -WEDGED_ABOVE
+                    && world.state.object(&self.goal.object)?.grasped
                 {
+                    self.advance();
+                    return Ok(None);
+                }
+                let blocked = (stopped && (dp.z < -BLOCKED_ABOVE || aside))
+                    || (self.steps_in_stage > DESCENT_BUDGET && aside);
+                if self.stage == Stage::Descend && blocked && self.retries < RETRY_YAWS.len() {
                     self.retries += 1;
                     self.enter(Stage::Approach);
                     return Ok(None);
@@ -350,8 +385,22 @@ impl PickPlace {
                 };
                 let turned = ang < REACH_ANGLE || self.stage != Stage::Approach;
                 let stalled = stopped && turned && dp.norm() < STALL_REACH && dp.xy().norm() < over;
+                // At the edge of the workspace the arm stops a little short of a waypoint,
+                // position or turn (its IK clamps): once it has not moved for a while, near
+                // enough is as near as it gets.
+                let settled = self.still_steps >= SETTLE_STEPS
+                    && dp.norm() < STALL_REACH
+                    && ang < SETTLE_ANGLE
+                    && match self.stage {
+                        // Fingers resting over the grasp point, a few millimetres high (on a
+                        // floor higher than planned): close there.
+                        Stage::Descend => !aside && dp.z > -BLOCKED_ABOVE,
+                        Stage::Lower => false,
+                        _ => true,
+                    };
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
                     || stalled
+                    || settled
                     || self.steps_in_stage > WAYPOINT_BUDGET
                 {
                     self.advance();
