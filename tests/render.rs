@@ -228,7 +228,8 @@ fn rows_are_read_back_unpadded_at_widths_that_are_not_256_byte_multiples() {
 
 #[test]
 fn forcing_a_backend_without_an_adapter_is_a_clear_error_or_works() {
-    // Whichever of Vulkan and GL this machine lacks must fail with the package to install.
+    // Whichever of Vulkan and GL this machine lacks must fail with the package to install;
+    // whichever it has must draw the same view.
     let w = world();
     for backend in [
         sinkbench_sim::render::Backend::Vulkan,
@@ -242,7 +243,11 @@ fn forcing_a_backend_without_an_adapter_is_a_clear_error_or_works() {
                 ..Default::default()
             },
         ) {
-            Ok(r) => assert!(!r.adapter.is_empty()),
+            Ok(r) => {
+                // It works: then it draws the golden view (shadows, textures and all).
+                assert!(!r.adapter.is_empty());
+                assert_golden_sink_view(&r, &w);
+            }
             Err(e) => {
                 let msg = e.to_string();
                 assert!(
@@ -303,14 +308,19 @@ fn assert_golden(name: &str, rgb: &image::RgbImage) {
     }
 }
 
+/// The policy's 256x256 view of `w` drawn by `r` is the golden `sink_view`.
+fn assert_golden_sink_view(r: &Renderer, w: &World) {
+    let cam = Camera::bridge_sink(w.base_pose()).scaled(256, 256);
+    let f = r
+        .render_with(assets(), w, &cam, &Look::default(), false)
+        .unwrap();
+    let img = image::RgbImage::from_raw(f.width, f.height, f.rgb).unwrap();
+    assert_golden("sink_view", &img);
+}
+
 #[test]
 fn golden_sink_view_matches_within_tolerance() {
     let w = world();
     let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
-    let cam = Camera::bridge_sink(w.base_pose()).scaled(256, 256);
-    let f = r
-        .render_with(assets(), &w, &cam, &Look::default(), false)
-        .unwrap();
-    let img = image::RgbImage::from_raw(f.width, f.height, f.rgb).unwrap();
-    assert_golden("sink_view", &img);
+    assert_golden_sink_view(&r, &w);
 }

@@ -142,3 +142,4 @@ fn polygon_placements_stay_inside_their_polygon() {
     }
 }
 snapshot_error!(clockwise_polygon_is_rejected, "bad_polygon.yaml");
+snapshot_error!(unknown_camera_lists_the_cameras, "bad_camera.yaml");

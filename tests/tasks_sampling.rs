@@ -148,3 +148,47 @@ fn new_scene_trials_vary_distractors_colours_and_light() {
             > 2
     );
 }
+
+#[test]
+fn a_task_names_its_scene_textures_by_file_and_a_missing_one_is_a_located_error() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-textures-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let task = |texture: &str| {
+        format!(
+            r#"suite: textures
+defaults: {{ axis: new_scene, split: unseen }}
+tasks:
+  - id: pick_on_a_tablecloth
+    version: 1
+    instruction: pick up the green block
+    scene:
+      counter_textures: [{texture}]
+    objects:
+      block: {{ id: green_cube, role: source, at: sink }}
+    scoring: pick
+"#
+        )
+    };
+    let good = dir.join("good.yaml");
+    std::fs::write(
+        &good,
+        task("simpler_bridge/models/table_cloth_generated_shorter/Image_0.001.jpg"),
+    )
+    .unwrap();
+    let tasks = load_tasks(&good, assets()).unwrap();
+    let ep = sample_episode(&tasks[0], assets(), 0, 0).unwrap();
+    assert!(ep
+        .appearance
+        .counter_texture
+        .as_ref()
+        .is_some_and(|p| p.is_file()));
+    let bad = dir.join("bad.yaml");
+    std::fs::write(&bad, task("no/such/cloth.jpg")).unwrap();
+    let e = load_tasks(&bad, assets()).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.yaml:8:")
+            && e.contains("scene.counter_textures")
+            && e.contains("no/such/cloth.jpg"),
+        "{e}"
+    );
+}

@@ -18,6 +18,8 @@ use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_sim::SimAssets;
 
 fn main() -> Result<()> {
+    // As the sinkbench binary does.
+    sinkbench_sim::render::keep_freed_memory();
     // `cargo test` runs bench targets without `--bench`: then, as criterion does, only check
     // that the benchmark works (one trial of one task), not the whole evaluation.
     let benching = std::env::args().any(|a| a == "--bench");

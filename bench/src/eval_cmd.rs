@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -12,7 +13,7 @@ use sinkbench_bench::results::{plots, summary};
 use sinkbench_bench::runner::{evaluate, select_tasks, sort_in_work_order, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_policies::prismatic::VlaOptions;
-use sinkbench_sim::render::Backend;
+use sinkbench_sim::render::{Backend, Overlay};
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::spec::Reference;
 
@@ -91,6 +92,14 @@ pub struct EvalArgs {
     /// Graphics backend: auto, vulkan or gl.
     #[arg(long, default_value = "auto")]
     pub backend: Backend,
+    /// SimplerEnv's visual matching: the real Toy Sink photograph
+    /// (assets/simpler_bridge/overlays/bridge_sink.png) behind the robot and objects in the
+    /// sink camera's view, for policies trained on real Bridge images.
+    #[arg(long)]
+    pub visual_matching: bool,
+    /// Draw without shadows (one render pass a frame instead of two; faster on a CPU).
+    #[arg(long)]
+    pub no_shadows: bool,
 }
 
 impl Default for EvalArgs {
@@ -119,6 +128,8 @@ impl Default for EvalArgs {
             video: false,
             render: RenderMode::Auto,
             backend: Backend::Auto,
+            visual_matching: false,
+            no_shadows: false,
         }
     }
 }
@@ -201,9 +212,15 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         trial: TrialConfig {
             render: args.render,
             backend: args.backend,
+            shadows: !args.no_shadows,
             keep_steps: !args.no_steps || args.save_images || args.video,
             keep_images: args.save_images,
             videos: args.video,
+            overlay: if args.visual_matching {
+                Some(Arc::new(Overlay::bridge_sink(&assets.dir)?))
+            } else {
+                None
+            },
             ..Default::default()
         },
         args: std::env::args().collect(),

@@ -62,6 +62,8 @@ fn private_runtime_dir() {
 }
 
 fn main() -> Result<()> {
+    // Before any thread starts: software rendering frees and refaults large blocks otherwise.
+    sinkbench_sim::render::keep_freed_memory();
     private_runtime_dir();
     let cli = Cli::parse();
     match cli

@@ -9,6 +9,7 @@ use sinkbench_policies::{CameraImage, FrameTruth, Observation, Privileged, Propr
 use sinkbench_sim::assets::ObjectModel;
 use sinkbench_sim::render::{Annotations, Camera, Frame, OBJECT_ID0};
 use sinkbench_sim::{SimAssets, World};
+use sinkbench_tasks::spec::ExtraCamera;
 
 /// Finger-pad gap when fully open (m): the WidowX's 0.037 m per finger, pads 0.011 m in.
 const OPEN_GAP: f64 = 0.052;
@@ -100,11 +101,29 @@ pub fn frame_truth(
 
 /// The primary camera image of a frame rendered at the policy's size.
 pub fn camera_image(frame: &Frame) -> CameraImage {
+    named_image(frame, "primary")
+}
+
+/// A frame's colour as the policy image called `name`.
+pub fn named_image(frame: &Frame, name: &str) -> CameraImage {
     CameraImage {
-        name: "primary".into(),
+        name: name.into(),
         width: frame.width,
         height: frame.height,
         rgb: frame.rgb.clone(),
+    }
+}
+
+/// Where a task's extra view is now (the wrist camera rides on the gripper; the one behind
+/// the gripper follows it).
+pub fn extra_camera(world: &World, which: ExtraCamera) -> Camera {
+    let ee = world.ee_world_pose();
+    match which {
+        ExtraCamera::Wrist => Camera::wrist(&ee),
+        ExtraCamera::BehindGripper => Camera::behind_gripper(
+            world.base_pose(),
+            &nalgebra::Point3::from(ee.translation.vector),
+        ),
     }
 }
 

@@ -5,7 +5,8 @@
 use anyhow::Result;
 use sinkbench_policies::expert::{Destination, ObjectInfo, PlannedMove, TaskPlan};
 use sinkbench_sim::scene::{
-    SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_POSITION, SINK_SIZE, STOVE_POSITION, STOVE_SIZE,
+    SINK_BASIN_CENTER, SINK_BASIN_FLOOR, SINK_BASIN_HALF, SINK_POSITION, SINK_SIZE, STOVE_POSITION,
+    STOVE_SIZE,
 };
 use sinkbench_sim::{SimAssets, World};
 use sinkbench_tasks::spec::Predicate;
@@ -26,6 +27,7 @@ pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskP
                     Destination::Area {
                         name: "sink".into(),
                         centre: SINK_BASIN_CENTER,
+                        half: SINK_BASIN_HALF,
                         floor: SINK_BASIN_FLOOR,
                     },
                 ),

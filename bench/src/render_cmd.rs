@@ -2,11 +2,12 @@
 //! with its depth and segmentation images and the ground-truth annotations.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use sinkbench_sim::render::{
-    Annotations, Backend, Camera, Frame, RenderOptions, Renderer, OBJECT_ID0,
+    Annotations, Backend, Camera, Frame, Overlay, RenderOptions, Renderer, OBJECT_ID0,
 };
 use sinkbench_sim::{SimAssets, SimSettings, World};
 use sinkbench_tasks::{load_tasks, sample_episode};
@@ -29,6 +30,13 @@ pub struct RenderArgs {
     /// Graphics backend: auto, vulkan or gl.
     #[arg(long, default_value = "auto")]
     pub backend: Backend,
+    /// The real Toy Sink photograph behind the robot and objects (SimplerEnv's visual
+    /// matching), as `eval --visual-matching` shows it to policies.
+    #[arg(long)]
+    pub visual_matching: bool,
+    /// Draw without shadows.
+    #[arg(long)]
+    pub no_shadows: bool,
 }
 
 /// Renders the first frame of a sampled episode.
@@ -49,12 +57,25 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         &world,
         RenderOptions {
             backend: args.backend,
+            shadows: !args.no_shadows,
             ..Default::default()
         },
     )?;
     let camera = Camera::bridge_sink(world.base_pose());
-    let look = ep.appearance.clone();
+    let mut look = ep.appearance.clone();
+    if args.visual_matching {
+        look.overlay = Some(Arc::new(Overlay::bridge_sink(&assets.dir)?));
+    }
     let frame = renderer.render(&assets, &world, &camera, &look)?;
+    // The task's extra views, as the policy gets them.
+    for extra in &task.cameras {
+        let cam = sinkbench_bench::observe::extra_camera(&world, *extra);
+        let view = renderer.render_with(&assets, &world, &cam, &ep.appearance, false)?;
+        write_frame(
+            &view,
+            &sibling(&args.out, &format!("-{}.png", extra.name())),
+        )?;
+    }
     let objects: Vec<(u32, String)> = world
         .objects()
         .iter()

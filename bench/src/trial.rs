@@ -6,6 +6,7 @@
 //! blow-up, a panic) ends the trial with its reason; it never ends the run.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{anyhow, Result};
@@ -16,7 +17,7 @@ use sinkbench_policies::reasoning_score::{
     score_step, score_trial, StepReasoningScore, StepTruth, TrialReasoningScore,
 };
 use sinkbench_policies::{EpisodeInfo, FrameTruth, Policy};
-use sinkbench_sim::render::{Backend, Camera, RenderOptions, Renderer};
+use sinkbench_sim::render::{Backend, Camera, Overlay, RenderOptions, RenderPool};
 use sinkbench_sim::{Action, SimAssets, SimSettings, World};
 use sinkbench_tasks::{sample_episode, Scorer, Task, TrialScore};
 
@@ -44,12 +45,19 @@ pub struct TrialConfig {
     pub render: RenderMode,
     /// Graphics backend.
     pub backend: Backend,
+    /// Whether the light casts shadows (a shadow pass per frame).
+    pub shadows: bool,
     /// Whether to keep per-step records.
     pub keep_steps: bool,
     /// Whether to keep each step's policy image (for demonstration datasets).
     pub keep_images: bool,
     /// Whether to write a captioned GIF per trial (keeps images in memory, not as PNGs).
     pub videos: bool,
+    /// Renderers shared by the run's trials (one device per worker, not one per trial).
+    pub renderers: Arc<RenderPool>,
+    /// SimplerEnv's visual matching: this photograph behind the robot and objects in the sink
+    /// camera's view (`--visual-matching`).
+    pub overlay: Option<Arc<Overlay>>,
 }
 
 impl Default for TrialConfig {
@@ -58,9 +66,12 @@ impl Default for TrialConfig {
             settings: SimSettings::default(),
             render: RenderMode::Auto,
             backend: Backend::Auto,
+            shadows: true,
             keep_steps: true,
             keep_images: false,
             videos: false,
+            renderers: Arc::default(),
+            overlay: None,
         }
     }
 }
@@ -232,21 +243,28 @@ fn trial_loop(
         RenderMode::Auto => !privileged || reasons,
     };
     let renderer = if render {
-        let r = Renderer::new(
-            assets,
-            world,
-            RenderOptions {
-                backend: config.backend,
-                ..Default::default()
-            },
-        )
-        .map_err(|e| sim_err(&e))?;
+        // Shadows only where someone sees the picture: a privileged policy that does not look
+        // needs the frame's truth (ids, depth), which shadows do not change.
+        let seen = !privileged || config.keep_images || config.videos;
+        let options = RenderOptions {
+            backend: config.backend,
+            shadows: config.shadows && seen,
+            ..Default::default()
+        };
+        let r = config
+            .renderers
+            .take(assets, world, &options)
+            .map_err(|e| sim_err(&e))?;
         out.adapter = Some(r.adapter.clone());
         Some(r)
     } else {
         None
     };
     let camera = Camera::bridge_sink(world.base_pose()).scaled(256, 256);
+    let mut look = ep.appearance.clone();
+    if let Some(o) = &config.overlay {
+        look.overlay = Some(o.clone());
+    }
     policy
         .reset(&EpisodeInfo {
             task: task.id.clone(),
@@ -270,10 +288,17 @@ fn trial_loop(
         let mut image = None;
         if let Some(r) = &renderer {
             let frame = r
-                .render_with(assets, world, &camera, &ep.appearance, false)
+                .render_with(assets, world, &camera, &look, false)
                 .map_err(|e| sim_err(&e))?;
             let ft = observe::frame_truth(assets, world, &frame, &camera);
             obs.images.push(observe::camera_image(&frame));
+            for extra in &task.cameras {
+                let cam = observe::extra_camera(world, *extra).scaled(256, 256);
+                let view = r
+                    .render_with(assets, world, &cam, &ep.appearance, false)
+                    .map_err(|e| sim_err(&e))?;
+                obs.images.push(observe::named_image(&view, extra.name()));
+            }
             if config.keep_images || config.videos {
                 image = Some(frame.rgb.clone());
             }

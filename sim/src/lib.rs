@@ -12,6 +12,7 @@ pub mod catalog;
 pub mod controller;
 pub mod error;
 pub mod math;
+pub mod mesh;
 pub mod render;
 pub mod robot;
 pub mod scene;

@@ -12,6 +12,7 @@ use rapier3d::prelude::*;
 use crate::catalog::{Part, ShapeSpec};
 use crate::error::{Result, SimError};
 use crate::math::{iso_to_pose, urdf_origin};
+use crate::mesh::{Mesh, SIMPLIFY_ERROR};
 
 /// Builds the shape as a list of convex parts in the spec's own frame.
 pub fn build_parts(
@@ -166,6 +167,39 @@ fn hull(pts: &[Vector], referenced_by: &Path) -> Result<SharedShape> {
     })
 }
 
+/// Hulls with more corners than this are simplified for collision.
+pub const HULL_CORNERS: usize = 24;
+
+/// A convex hull with at most the corners it needs: the hull of the corners that survive
+/// simplifying its surface within about [`SIMPLIFY_ERROR`] (a subset of the original corners,
+/// so the new hull lies inside the old one, about the error away at most). Contact queries and
+/// bounding boxes scan every corner, so a 300-corner sink part or a 480-corner potato costs
+/// several times a 40-corner one. Other shapes, and hulls of up to [`HULL_CORNERS`] corners,
+/// are returned as they are.
+pub fn simplified_hull(shape: SharedShape) -> SharedShape {
+    let Some(poly) = shape.as_convex_polyhedron() else {
+        return shape;
+    };
+    if poly.points().len() <= HULL_CORNERS {
+        return shape;
+    }
+    let (verts, idx) = poly.to_trimesh();
+    let mesh = Mesh {
+        positions: verts.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        indices: idx.into_iter().flatten().collect(),
+    }
+    .simplified(SIMPLIFY_ERROR);
+    let corners: Vec<Vector> = mesh
+        .positions
+        .iter()
+        .map(|p| Vector::new(p[0], p[1], p[2]))
+        .collect();
+    match SharedShape::convex_hull(&corners) {
+        Some(h) if corners.len() >= 4 => h,
+        _ => shape,
+    }
+}
+
 /// One convex hull per OBJ model (`o` group).
 pub fn load_obj_hulls(
     path: &Path,
@@ -206,4 +240,78 @@ pub fn load_obj_hulls(
         ));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hull of a 3 cm ball sampled at `n` x `n` latitudes and longitudes.
+    fn ball(n: usize) -> SharedShape {
+        let mut pts = Vec::new();
+        for i in 0..=n {
+            let lat = std::f32::consts::PI * (i as f32 / n as f32 - 0.5);
+            for j in 0..n {
+                let lon = std::f32::consts::TAU * j as f32 / n as f32;
+                pts.push(
+                    Vector::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()) * 0.015,
+                );
+            }
+        }
+        SharedShape::convex_hull(&pts).unwrap()
+    }
+
+    fn corners(s: &SharedShape) -> usize {
+        s.as_convex_polyhedron().map_or(0, |p| p.points().len())
+    }
+
+    #[test]
+    fn a_finely_sampled_hull_keeps_its_shape_with_fewer_corners() {
+        let fine = ball(40);
+        let simple = simplified_hull(fine.clone());
+        assert!(corners(&fine) > 1000, "{}", corners(&fine));
+        assert!(
+            corners(&simple) < corners(&fine) / 4,
+            "{} of {} corners",
+            corners(&simple),
+            corners(&fine)
+        );
+        // The new hull is inside the old one and reaches to within the error of it in every
+        // direction.
+        let (a, b) = (
+            fine.as_convex_polyhedron().unwrap(),
+            simple.as_convex_polyhedron().unwrap(),
+        );
+        for k in 0..200 {
+            let t = k as f32 * 0.731;
+            let dir = Vector::new(
+                t.cos() * (1.3 * t).sin(),
+                t.sin() * (1.3 * t).sin(),
+                (1.3 * t).cos(),
+            );
+            let reach = |p: &rapier3d::parry::shape::ConvexPolyhedron| {
+                p.points()
+                    .iter()
+                    .map(|q| q.dot(dir))
+                    .fold(f32::MIN, f32::max)
+            };
+            let (ra, rb) = (reach(a), reach(b));
+            assert!(rb <= ra + 1e-6, "outside the original in {dir:?}");
+            // meshoptimizer bounds a quadric estimate of the error, not the distance itself.
+            assert!(
+                ra - rb < 1.5 * SIMPLIFY_ERROR,
+                "{} mm short in {dir:?}",
+                (ra - rb) * 1e3
+            );
+        }
+    }
+
+    #[test]
+    fn small_hulls_and_primitives_are_left_alone() {
+        let cube = SharedShape::cuboid(0.01, 0.01, 0.01);
+        assert!(simplified_hull(cube).as_cuboid().is_some());
+        let coarse = ball(4);
+        assert!(corners(&coarse) <= HULL_CORNERS);
+        assert_eq!(corners(&simplified_hull(coarse.clone())), corners(&coarse));
+    }
 }

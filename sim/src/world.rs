@@ -420,6 +420,11 @@ impl World {
             .collect()
     }
 
+    /// World pose of the end-effector frame (`ee_gripper_link`).
+    pub fn ee_world_pose(&self) -> Isometry3<f64> {
+        self.robot.ee_world_pose(&self.physics.bodies)
+    }
+
     /// World position of the end-effector point (`ee_gripper_link`).
     pub fn ee_world_position(&self) -> Vector3<f64> {
         self.robot

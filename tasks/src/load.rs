@@ -114,6 +114,7 @@ fn merge_defaults(base: &Defaults, own: &Defaults) -> Defaults {
         judge: own.judge.or(base.judge),
         min_separation: own.min_separation.or(base.min_separation),
         scene: own.scene.clone().or_else(|| base.scene.clone()),
+        cameras: own.cameras.clone().or_else(|| base.cameras.clone()),
     }
 }
 
@@ -125,6 +126,9 @@ fn apply_defaults(t: &mut TaskSpec, d: &Defaults) {
     t.min_separation = t.min_separation.or(d.min_separation);
     if t.scene.is_none() {
         t.scene = d.scene.clone();
+    }
+    if t.cameras.is_none() {
+        t.cameras = d.cameras.clone();
     }
 }
 

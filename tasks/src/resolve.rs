@@ -79,6 +79,8 @@ pub struct Task {
     pub min_separation: f64,
     /// Scene variations.
     pub variation: SceneVariation,
+    /// Views after the sink camera's.
+    pub cameras: Vec<ExtraCamera>,
     /// Literature results.
     pub reference: Option<Reference>,
     /// The file it came from.
@@ -416,6 +418,21 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
             ));
         }
     }
+    for (field, files) in [
+        ("scene.counter_textures", &variation.counter_textures),
+        ("scene.wall_textures", &variation.wall_textures),
+    ] {
+        for f in files {
+            if !assets.dir.join(f).is_file() {
+                return Err(bad(
+                    field,
+                    f,
+                    format!("no image `{f}` under {}", assets.dir.display()),
+                    Some("texture paths are relative to the assets folder, e.g. simpler_bridge/models/table_cloth_generated_shorter/Image_0.001.jpg".into()),
+                ));
+            }
+        }
+    }
     if let Some([a, b]) = variation.distractor_count {
         if a > b {
             return Err(bad(
@@ -456,6 +473,7 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
         judge: s.judge.unwrap_or_default(),
         min_separation,
         variation,
+        cameras: s.cameras.clone().unwrap_or_default(),
         reference: s.reference.clone(),
         path: t.path.clone(),
     })

@@ -110,6 +110,9 @@ pub fn sample_episode(
             list[rng.random_range(0..list.len())]
         }
     };
+    let pick_path = |list: &Vec<String>, rng: &mut ChaCha8Rng, assets: &SimAssets| {
+        (!list.is_empty()).then(|| assets.dir.join(&list[rng.random_range(0..list.len())]))
+    };
     let base = Appearance::default();
     let appearance = Appearance {
         counter_colour: pick(&v.counter_colours, &mut rng, base.counter_colour),
@@ -122,6 +125,10 @@ pub fn sample_episode(
             .light_azimuth
             .map(|[a, b]| rng.random_range(a..=b))
             .unwrap_or(base.light_azimuth),
+        overlay: None,
+        // Drawn last, and only when listed, so that tasks without textures keep their draws.
+        counter_texture: pick_path(&v.counter_textures, &mut rng, assets),
+        wall_texture: pick_path(&v.wall_textures, &mut rng, assets),
     };
 
     let objects = placed

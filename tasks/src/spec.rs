@@ -47,6 +47,31 @@ pub struct Defaults {
     /// Scene variations.
     #[serde(default)]
     pub scene: Option<SceneVariation>,
+    /// Views the policy gets after the sink camera's.
+    #[serde(default)]
+    pub cameras: Option<Vec<ExtraCamera>>,
+}
+
+/// Views a task can add after the sink camera's, which is always the policy's first image and
+/// the frame of the ground truth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ExtraCamera {
+    /// Bridge's wide-angle wrist camera, riding on the gripper behind the fingers.
+    Wrist,
+    /// Behind the gripper and above it, looking at the fingers, as the RAD paper's human
+    /// videos see a hand; it follows the gripper's position, not its turn.
+    BehindGripper,
+}
+
+impl ExtraCamera {
+    /// The name images carry (`wrist`, `behind_gripper`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ExtraCamera::Wrist => "wrist",
+            ExtraCamera::BehindGripper => "behind_gripper",
+        }
+    }
 }
 
 /// One task.
@@ -84,6 +109,9 @@ pub struct TaskSpec {
     /// Scene variations (new-scene axis).
     #[serde(default)]
     pub scene: Option<SceneVariation>,
+    /// Views the policy gets after the sink camera's (else the file's default, else none).
+    #[serde(default)]
+    pub cameras: Option<Vec<ExtraCamera>>,
     /// Real-robot results from the literature, to set beside simulated ones.
     #[serde(default)]
     pub reference: Option<Reference>,
@@ -320,6 +348,13 @@ pub struct SceneVariation {
     /// Wall colours to draw from.
     #[serde(default)]
     pub wall_colours: Vec<[f64; 3]>,
+    /// Images under assets/ to draw the counter top with, one drawn per trial (a tablecloth,
+    /// a wood grain; tiled every 25 cm). Replaces the counter colour when given.
+    #[serde(default)]
+    pub counter_textures: Vec<String>,
+    /// Images under assets/ for the back wall, likewise.
+    #[serde(default)]
+    pub wall_textures: Vec<String>,
     /// Light intensity range, [min, max] (1 = the default lighting).
     #[serde(default)]
     pub light_intensity: Option<[f64; 2]>,

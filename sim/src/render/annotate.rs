@@ -5,7 +5,7 @@
 //! that are visible (not hidden by other things).
 
 use super::camera::Camera;
-use super::gpu::Frame;
+use super::options::Frame;
 
 /// One object's box.
 #[derive(Clone, Debug, PartialEq)]

@@ -52,6 +52,46 @@ impl Camera {
         }
     }
 
+    /// Bridge's wrist camera: wide-angle (100 degrees across 640x480), riding on the gripper
+    /// 9 cm behind and 6 cm above the end-effector point, looking along the approach axis at
+    /// a point 5 cm past the fingertips' centre; `ee` is the world pose of `ee_gripper_link`
+    /// (x toward the fingertips, z up from the gripper's top).
+    pub fn wrist(ee: &Isometry3<f64>) -> Self {
+        let eye = ee * Point3::new(-0.09, 0.0, 0.06);
+        let target = ee * Point3::new(0.05, 0.0, 0.0);
+        let up = ee.rotation * nalgebra::Vector3::z();
+        Self::wide("wrist", eye, target, up)
+    }
+
+    /// A view from behind the gripper, as the RAD paper's human videos see a hand: 25 cm
+    /// behind the end-effector point (horizontally, on the side of the robot's base) and 15 cm
+    /// above it, looking at it; it follows the gripper's position but not its turn.
+    pub fn behind_gripper(base: &Isometry3<f64>, ee: &Point3<f64>) -> Self {
+        let b = base.translation.vector;
+        let mut back = nalgebra::Vector3::new(b.x - ee.x, b.y - ee.y, 0.0);
+        if back.norm() < 1e-6 {
+            back = base.rotation * -nalgebra::Vector3::x();
+        }
+        let eye = ee + back.normalize() * 0.25 + nalgebra::Vector3::new(0.0, 0.0, 0.15);
+        Self::wide("behind_gripper", eye, *ee, nalgebra::Vector3::z())
+    }
+
+    /// A 640x480 camera with a 100-degree horizontal field of view at `eye` looking at
+    /// `target`, with `up` pointing up in the image.
+    fn wide(name: &str, eye: Point3<f64>, target: Point3<f64>, up: nalgebra::Vector3<f64>) -> Self {
+        let f = 320.0 / 50f64.to_radians().tan();
+        Self {
+            name: name.into(),
+            fx: f,
+            fy: f,
+            cx: 319.5,
+            cy: 239.5,
+            width: 640,
+            height: 480,
+            pose: look_at(eye, target, up),
+        }
+    }
+
     /// The same view at another resolution: intrinsics scaled per axis, as resizing the image
     /// would (640x480 to 256x256 gives non-square pixels, like bridge_orig's resize).
     pub fn scaled(&self, width: u32, height: u32) -> Self {
@@ -107,6 +147,28 @@ impl Camera {
             )
         })
     }
+}
+
+/// Camera-to-world pose in OpenCV axes (z toward `target`, y down in the image, so `up` is
+/// -y) for a camera at `eye`.
+pub fn look_at(
+    eye: Point3<f64>,
+    target: Point3<f64>,
+    up: nalgebra::Vector3<f64>,
+) -> Isometry3<f64> {
+    let z = (target - eye).normalize();
+    let mut x = z.cross(&up);
+    if x.norm() < 1e-9 {
+        // Looking along `up`: any sideways axis will do.
+        x = z.cross(&nalgebra::Vector3::x());
+    }
+    let x = x.normalize();
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(
+        Translation3::from(eye.coords),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
 }
 
 /// SAPIEN camera axes (x forward, y left, z up) to OpenCV's (x right, y down, z forward).

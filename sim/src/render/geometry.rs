@@ -1,22 +1,18 @@
 //! What there is to draw: triangle meshes of the robot's visual meshes, the fixtures and the
 //! objects, with their poses, colours and segmentation ids, read from a [`World`].
 
-use std::collections::BTreeMap;
+use std::hash::{Hash, Hasher};
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3};
 use rapier3d::prelude::*;
 
+use super::look::Look;
+use super::visual::{object_colour, object_key, object_mesh, DrawMesh};
 use crate::assets::SimAssets;
 use crate::error::{Result, SimError};
+use crate::mesh::{Mesh, SIMPLIFY_ERROR};
 use crate::world::World;
-
-/// A triangle mesh: flat-shaded triangles as (positions, per-triangle normal).
-#[derive(Clone, Debug, Default)]
-pub struct Mesh {
-    /// Triangles, three positions each.
-    pub triangles: Vec<[[f32; 3]; 3]>,
-}
 
 /// Segmentation id of the robot (all links).
 pub const ROBOT_ID: u32 = 1;
@@ -36,7 +32,17 @@ pub struct Drawable {
     pub colour: [f64; 3],
     /// Segmentation id.
     pub id: u32,
+    /// Whether it is drawn into the shadow map. The counter and the wall only receive
+    /// shadows (nothing stands under the counter's top or in front of the wall's face to be
+    /// shadowed by them), and leaving them out spares the shadow pass most of its pixels.
+    pub casts_shadow: bool,
+    /// An image painted on it by world position (tiled every [`PLANAR_TILE`] metres along
+    /// the face's plane), for scene variations of the counter and wall.
+    pub planar_texture: Option<PathBuf>,
 }
+
+/// Tile size of planar textures (m).
+pub const PLANAR_TILE: f64 = 0.25;
 
 /// Builds a mesh from a convex or primitive collision shape.
 pub fn shape_mesh(shape: &SharedShape, pose: &Pose) -> Mesh {
@@ -49,19 +55,21 @@ pub fn shape_mesh(shape: &SharedShape, pose: &Pose) -> Mesh {
         TypedShape::Compound(c) => {
             let mut m = Mesh::default();
             for (p, s) in c.shapes() {
-                m.triangles.extend(shape_mesh(s, &(*pose * *p)).triangles);
+                m.append(&shape_mesh(s, &(*pose * *p)));
             }
             return m;
         }
         _ => (Vec::new(), Vec::new()),
     };
-    let v: Vec<Vector> = verts.iter().map(|p| pose.transform_point(*p)).collect();
     Mesh {
-        triangles: idx
+        positions: verts
             .iter()
-            .map(|t| t.map(|i| v[i as usize]).map(|p| [p.x, p.y, p.z]))
+            .map(|p| pose.transform_point(*p))
+            .map(|p| [p.x, p.y, p.z])
             .collect(),
+        indices: idx.into_iter().flatten().collect(),
     }
+    .oriented_outward()
 }
 
 /// Loads a Wavefront OBJ visual mesh, scaled and placed at `origin` in its link frame.
@@ -79,86 +87,116 @@ pub fn obj_mesh(path: &PathBuf, scale: [f64; 3], origin: &Isometry3<f64>) -> Res
     })?;
     let mut m = Mesh::default();
     for model in models {
-        let p = &model.mesh.positions;
-        let at = |i: u32| {
-            let i = i as usize * 3;
-            let v = origin
-                * Point3::new(
-                    p[i] as f64 * scale[0],
-                    p[i + 1] as f64 * scale[1],
-                    p[i + 2] as f64 * scale[2],
-                );
-            [v.x as f32, v.y as f32, v.z as f32]
+        let part = Mesh {
+            positions: model
+                .mesh
+                .positions
+                .chunks_exact(3)
+                .map(|p| {
+                    let v = origin
+                        * Point3::new(
+                            p[0] as f64 * scale[0],
+                            p[1] as f64 * scale[1],
+                            p[2] as f64 * scale[2],
+                        );
+                    [v.x as f32, v.y as f32, v.z as f32]
+                })
+                .collect(),
+            indices: model.mesh.indices,
         };
-        for t in model.mesh.indices.chunks_exact(3) {
-            m.triangles.push([at(t[0]), at(t[1]), at(t[2])]);
-        }
+        m.append(&part.oriented_outward());
     }
     Ok(m)
 }
 
-/// Per-triangle normal.
-pub fn normal(t: &[[f32; 3]; 3]) -> [f32; 3] {
-    let a = Vector3::new(t[0][0], t[0][1], t[0][2]);
-    let b = Vector3::new(t[1][0], t[1][1], t[1][2]);
-    let c = Vector3::new(t[2][0], t[2][1], t[2][2]);
-    let n = (b - a).cross(&(c - a));
-    let n = if n.norm() > 0.0 {
-        n.normalize()
-    } else {
-        Vector3::z()
-    };
-    [n.x, n.y, n.z]
+/// Mesh key of a fixture: its name and a fingerprint of its pose and extent, so that a renderer
+/// shared by trials of different scenes never draws one scene's fixture in another's place.
+pub fn fixture_key(name: &str, shape: &SharedShape, pose: &Pose) -> String {
+    let aabb = shape.compute_local_aabb();
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for v in [
+        pose.translation.x,
+        pose.translation.y,
+        pose.translation.z,
+        pose.rotation.x,
+        pose.rotation.y,
+        pose.rotation.z,
+        pose.rotation.w,
+        aabb.mins.x,
+        aabb.mins.y,
+        aabb.mins.z,
+        aabb.maxs.x,
+        aabb.maxs.y,
+        aabb.maxs.z,
+    ] {
+        v.to_bits().hash(&mut h);
+    }
+    format!("{name}#{:016x}", h.finish())
 }
 
-/// Static meshes of a world, built once per renderer: fixtures, every catalog object, and the
-/// robot's visual meshes per link.
-pub fn build_meshes(assets: &SimAssets, world: &World) -> Result<BTreeMap<String, Mesh>> {
-    let mut out = BTreeMap::new();
-    for (key, shape, pose) in world.fixture_shapes() {
-        out.insert(key, shape_mesh(&shape, &pose));
-    }
-    for (id, model) in &assets.objects {
-        let mut m = Mesh::default();
-        for (p, s) in &model.parts {
-            m.triangles.extend(shape_mesh(s, p).triangles);
+/// The meshes `world` draws that `have` says are missing, ready to upload: fixtures and robot
+/// links simplified below a pixel ([`SIMPLIFY_ERROR`]); the world's objects as they look
+/// ([`object_mesh`]: their textured visual mesh, or their convex parts welded, not simplified,
+/// since their silhouettes are the ground truth of boxes).
+pub fn build_meshes(
+    assets: &SimAssets,
+    world: &World,
+    have: impl Fn(&str) -> bool,
+) -> Result<Vec<(String, DrawMesh)>> {
+    let mut out: Vec<(String, DrawMesh)> = Vec::new();
+    for (name, shape, pose) in world.fixture_shapes() {
+        let key = fixture_key(&name, &shape, &pose);
+        if !have(&key) {
+            let m = shape_mesh(&shape, &pose).simplified(SIMPLIFY_ERROR);
+            out.push((key, m.into()));
         }
-        out.insert(format!("object/{id}"), m);
+    }
+    for o in world.objects() {
+        let Some(model) = assets.objects.get(&o.id) else {
+            continue;
+        };
+        let key = object_key(model);
+        if have(&key) || out.iter().any(|(k, _)| *k == key) {
+            continue;
+        }
+        out.push((key, object_mesh(assets, model)?));
     }
     for (link, visuals) in world.robot_visuals() {
+        let key = format!("robot/{link}");
+        if have(&key) {
+            continue;
+        }
         let mut m = Mesh::default();
         for (path, scale, origin) in visuals {
-            m.triangles
-                .extend(obj_mesh(&path, scale, &origin)?.triangles);
+            m.append(&obj_mesh(&path, scale, &origin)?);
         }
-        out.insert(format!("robot/{link}"), m);
+        out.push((key, m.simplified(SIMPLIFY_ERROR).into()));
     }
     Ok(out)
 }
 
 /// What to draw now, with poses from the world.
-pub fn drawables(
-    assets: &SimAssets,
-    world: &World,
-    counter: [f64; 3],
-    wall: [f64; 3],
-) -> Vec<Drawable> {
+pub fn drawables(assets: &SimAssets, world: &World, look: &Look) -> Vec<Drawable> {
     let mut d = Vec::new();
-    for (key, _, _) in world.fixture_shapes() {
-        let colour = if key.starts_with("fixture/sink") {
-            [0.62, 0.80, 0.86] // the light-blue toy sink (bridge_sink.png)
+    for (name, shape, pose) in world.fixture_shapes() {
+        let key = fixture_key(&name, &shape, &pose);
+        let (colour, texture) = if key.starts_with("fixture/sink") {
+            ([0.62, 0.80, 0.86], None) // the light-blue toy sink (bridge_sink.png)
         } else if key.starts_with("fixture/stove") {
-            [0.18, 0.18, 0.20]
+            ([0.18, 0.18, 0.20], None)
         } else if key.starts_with("fixture/wall") {
-            wall
+            (look.wall_colour, look.wall_texture.clone())
         } else {
-            counter
+            (look.counter_colour, look.counter_texture.clone())
         };
+        let casts_shadow = !(name == "fixture/counter" || name.starts_with("fixture/wall"));
         d.push(Drawable {
             key,
             pose: Isometry3::identity(),
-            colour,
+            colour: if texture.is_some() { [1.0; 3] } else { colour },
             id: FIXTURE_ID,
+            casts_shadow,
+            planar_texture: texture,
         });
     }
     for (link, pose) in world.robot_link_poses() {
@@ -167,22 +205,24 @@ pub fn drawables(
             pose,
             colour: [0.12, 0.12, 0.13],
             id: ROBOT_ID,
+            casts_shadow: true,
+            planar_texture: None,
         });
     }
     for (k, o) in world.objects().iter().enumerate() {
-        let colour = assets
-            .objects
-            .get(&o.id)
-            .map(|m| m.entry.look.colour)
-            .unwrap_or([0.5; 3]);
+        let Some(model) = assets.objects.get(&o.id) else {
+            continue;
+        };
         let pose = world
             .object_pose(&o.name)
             .unwrap_or_else(|_| Isometry3::identity());
         d.push(Drawable {
-            key: format!("object/{}", o.id),
+            key: object_key(model),
             pose,
-            colour,
+            colour: object_colour(model),
             id: OBJECT_ID0 + k as u32,
+            casts_shadow: true,
+            planar_texture: None,
         });
     }
     d

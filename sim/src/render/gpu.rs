@@ -1,4 +1,4 @@
-//! The wgpu device, pipeline and readback.
+//! The wgpu device, pipelines, the draw of a frame and its readback.
 
 use std::collections::BTreeMap;
 
@@ -7,99 +7,20 @@ use nalgebra::Matrix4;
 use wgpu::util::DeviceExt;
 
 use super::camera::Camera;
-use super::geometry::{build_meshes, drawables, normal, Drawable};
+use super::geometry::{build_meshes, drawables, Drawable};
+use super::look::Look;
+use super::options::{Backend, Frame, RenderError, RenderOptions};
+use super::shadow::{light_view_proj, ShadowMap};
+use super::targets::{TargetSet, COLOUR_FORMAT, TRUTH_FORMAT};
+use super::texture;
 use crate::assets::SimAssets;
 use crate::world::World;
-
-/// Which graphics API to use.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Backend {
-    /// Vulkan if an adapter exists (lavapipe on CPU-only machines), else GL.
-    #[default]
-    Auto,
-    /// Vulkan only.
-    Vulkan,
-    /// GL (EGL, llvmpipe on CPU-only machines) only.
-    Gl,
-}
-
-impl std::str::FromStr for Backend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "auto" => Ok(Backend::Auto),
-            "vulkan" => Ok(Backend::Vulkan),
-            "gl" => Ok(Backend::Gl),
-            other => Err(format!("unknown backend `{other}` (auto, vulkan, gl)")),
-        }
-    }
-}
-
-/// Renderer options with documented defaults.
-#[derive(Clone, Debug)]
-pub struct RenderOptions {
-    /// Graphics API (default auto).
-    pub backend: Backend,
-    /// Side of the square image policies get (default 256, bridge_orig).
-    pub policy_size: u32,
-}
-
-impl Default for RenderOptions {
-    fn default() -> Self {
-        Self {
-            backend: Backend::Auto,
-            policy_size: 256,
-        }
-    }
-}
-
-/// Rendering errors.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// No adapter for the requested backend.
-    #[error("no {backend:?} graphics adapter found\nhint: on a machine without a GPU, install Mesa's software drivers: `apt-get install mesa-vulkan-drivers` (Vulkan, lavapipe) or `libegl-mesa0 libgl1-mesa-dri` (GL, llvmpipe)")]
-    NoAdapter {
-        /// The backend asked for.
-        backend: Backend,
-    },
-    /// The device could not be created.
-    #[error("cannot open the graphics device {adapter}: {message}")]
-    Device {
-        /// Adapter name.
-        adapter: String,
-        /// The cause.
-        message: String,
-    },
-    /// Reading the frame back failed.
-    #[error("frame readback failed: {0}")]
-    Readback(String),
-    /// Assets for drawing failed to load.
-    #[error(transparent)]
-    Sim(#[from] crate::SimError),
-}
-
-/// One rendered view with its ground truth.
-#[derive(Clone, Debug)]
-pub struct Frame {
-    /// Full-size width and height (the camera's).
-    pub width: u32,
-    /// See `width`.
-    pub height: u32,
-    /// RGB, row-major, full size.
-    pub rgb: Vec<u8>,
-    /// Depth along the optical axis in metres, full size; infinity where nothing is.
-    pub depth: Vec<f32>,
-    /// Segmentation ids, full size: 0 background, [`super::ROBOT_ID`], [`super::FIXTURE_ID`],
-    /// objects from [`super::OBJECT_ID0`] in world order.
-    pub segmentation: Vec<u32>,
-    /// Pixel count of each object drawn alone (same camera), for visible fractions.
-    pub unoccluded: BTreeMap<u32, u32>,
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct DrawUniform {
     view_proj: [[f32; 4]; 4],
+    light_view_proj: [[f32; 4]; 4],
     model: [[f32; 4]; 4],
     colour: [f32; 4],
     light_dir: [f32; 4],
@@ -111,17 +32,28 @@ struct DrawUniform {
 /// Read-back targets: RGB bytes, segmentation ids, depth.
 type Targets = (Vec<u8>, Vec<u32>, Vec<f32>);
 
-/// Uniform slots are 256-byte aligned for dynamic offsets.
-const SLOT: u64 = 256;
-const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
-/// Depth is written as f32 bits into an integer target: R32Float is not renderable on every
-/// GL adapter (llvmpipe's among them).
-const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+/// Uniform slots: dynamic offsets are multiples of 256 bytes, and a draw's uniform is 272.
+const SLOT: u64 = 512;
+
+impl GpuMesh {
+    /// Draws this mesh as item `k` of the frame (its uniform slot in `bind`).
+    fn draw(&self, pass: &mut wgpu::RenderPass<'_>, bind: &wgpu::BindGroup, k: usize) {
+        pass.set_bind_group(0, bind, &[(k as u64 * SLOT) as u32]);
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..self.index_count, 0, 0..1);
+    }
+}
 
 struct GpuMesh {
-    buffer: wgpu::Buffer,
-    vertices: u32,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    /// Its texture (group 2) and texture coordinates (vertex buffer 1), if textured.
+    texture: Option<(wgpu::BindGroup, wgpu::Buffer)>,
+    /// Centre of the mesh's bounding box, in its frame: draws go nearest first, so that the
+    /// depth test rejects hidden fragments before they are shaded.
+    centre: nalgebra::Point3<f64>,
 }
 
 /// A headless renderer bound to one world's meshes.
@@ -129,65 +61,21 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     pipeline: wgpu::RenderPipeline,
+    shadow_pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
+    shadow_layout: wgpu::BindGroupLayout,
+    shadow_sampler: wgpu::Sampler,
+    textured_pipeline: wgpu::RenderPipeline,
+    planar_pipeline: wgpu::RenderPipeline,
+    /// Scene textures by file, loaded when a look first asks for them.
+    planar_textures: std::sync::Mutex<BTreeMap<std::path::PathBuf, wgpu::BindGroup>>,
+    texture_layout: wgpu::BindGroupLayout,
+    texture_sampler: wgpu::Sampler,
     meshes: BTreeMap<String, GpuMesh>,
     /// Adapter name and backend, for manifests.
     pub adapter: String,
     options: RenderOptions,
     targets: std::sync::Mutex<BTreeMap<(u32, u32), TargetSet>>,
-}
-
-/// Render targets and readback buffers of one image size.
-struct TargetSet {
-    colour: wgpu::Texture,
-    ids: wgpu::Texture,
-    depth_out: wgpu::Texture,
-    depth: wgpu::Texture,
-    buffers: [wgpu::Buffer; 3],
-    padded: u32,
-}
-
-impl TargetSet {
-    fn new(dev: &wgpu::Device, w: u32, h: u32) -> Self {
-        let make = |format, usage| {
-            dev.create_texture(&wgpu::TextureDescriptor {
-                label: None,
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let out_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let padded = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = || {
-            dev.create_buffer(&wgpu::BufferDescriptor {
-                label: None,
-                size: (padded * h) as u64,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            })
-        };
-        Self {
-            colour: make(COLOUR_FORMAT, out_usage),
-            ids: make(ID_FORMAT, out_usage),
-            depth_out: make(DEPTH_OUT_FORMAT, out_usage),
-            depth: make(
-                wgpu::TextureFormat::Depth32Float,
-                wgpu::TextureUsages::RENDER_ATTACHMENT,
-            ),
-            buffers: [buffer(), buffer(), buffer()],
-            padded,
-        }
-    }
 }
 
 fn mat(m: &Matrix4<f64>) -> [[f32; 4]; 4] {
@@ -256,15 +144,23 @@ impl Renderer {
                 count: None,
             }],
         });
+        let shadow_layout = ShadowMap::layout(&device);
+        let texture_layout = texture::layout(&device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("draw"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&layout), Some(&shadow_layout)],
             immediate_size: 0,
         });
+        let shadow_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
         let vertex_layout = wgpu::VertexBufferLayout {
-            array_stride: 24,
+            array_stride: 12,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3],
         };
         let target = |format| {
             Some(wgpu::ColorTargetState {
@@ -273,17 +169,83 @@ impl Renderer {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("draw"),
-            layout: Some(&pipeline_layout),
+        // Untextured meshes read positions only; textured ones also their coordinates, from a
+        // second buffer (one interpolated value less per fragment for most of the scene).
+        let textured_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("draw textured"),
+            bind_group_layouts: &[Some(&layout), Some(&shadow_layout), Some(&texture_layout)],
+            immediate_size: 0,
+        });
+        let uv_layout = wgpu::VertexBufferLayout {
+            array_stride: 8,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![1 => Float32x2],
+        };
+        let main_pipeline = |label, layout: &wgpu::PipelineLayout, vs, fs, buffers: &[_]| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: Some(wgpu::Face::Back),
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[target(COLOUR_FORMAT), target(TRUTH_FORMAT)],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let pipeline = main_pipeline(
+            "draw",
+            &pipeline_layout,
+            "vs_main",
+            "fs_main",
+            &[Some(vertex_layout.clone())],
+        );
+        let planar_pipeline = main_pipeline(
+            "draw planar-textured",
+            &textured_layout,
+            "vs_main",
+            "fs_planar",
+            &[Some(vertex_layout.clone())],
+        );
+        let textured_pipeline = main_pipeline(
+            "draw textured",
+            &textured_layout,
+            "vs_textured",
+            "fs_textured",
+            &[Some(vertex_layout.clone()), Some(uv_layout)],
+        );
+
+        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow"),
+            layout: Some(&shadow_pipeline_layout),
             vertex: wgpu::VertexState {
                 module: &shader,
-                entry_point: Some("vs_main"),
+                entry_point: Some("vs_shadow"),
                 compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout)],
+                buffers: &[Some(vertex_layout.clone())],
             },
             primitive: wgpu::PrimitiveState {
-                cull_mode: None,
+                cull_mode: Some(wgpu::Face::Back),
                 ..Default::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -291,59 +253,106 @@ impl Renderer {
                 depth_write_enabled: Some(true),
                 depth_compare: Some(wgpu::CompareFunction::Less),
                 stencil: Default::default(),
-                bias: Default::default(),
+                // Slope-scaled, so that surfaces lit at a grazing angle do not shadow
+                // themselves.
+                bias: wgpu::DepthBiasState {
+                    constant: 2,
+                    slope_scale: 1.5,
+                    clamp: 0.0,
+                },
             }),
             multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[
-                    target(COLOUR_FORMAT),
-                    target(ID_FORMAT),
-                    target(DEPTH_OUT_FORMAT),
-                ],
-            }),
+            fragment: None,
             multiview_mask: None,
             cache: None,
         });
-
-        let mut meshes = BTreeMap::new();
-        for (key, m) in build_meshes(assets, world)? {
-            if m.triangles.is_empty() {
-                continue;
-            }
-            let mut data: Vec<f32> = Vec::with_capacity(m.triangles.len() * 18);
-            for t in &m.triangles {
-                let n = normal(t);
-                for v in t {
-                    data.extend_from_slice(v);
-                    data.extend_from_slice(&n);
-                }
-            }
-            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&key),
-                contents: bytemuck::cast_slice(&data),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            meshes.insert(
-                key,
-                GpuMesh {
-                    buffer,
-                    vertices: (m.triangles.len() * 3) as u32,
-                },
-            );
-        }
-        Ok(Self {
+        let shadow_sampler = ShadowMap::sampler(&device);
+        let texture_sampler = texture::sampler(&device);
+        let mut renderer = Self {
+            textured_pipeline,
+            planar_pipeline,
+            planar_textures: Default::default(),
+            texture_layout,
+            texture_sampler,
             device,
             queue,
             pipeline,
+            shadow_pipeline,
+            shadow_layout,
+            shadow_sampler,
             layout,
-            meshes,
+            meshes: BTreeMap::new(),
             adapter: name,
             options,
             targets: Default::default(),
-        })
+        };
+        renderer.prepare(assets, world)?;
+        Ok(renderer)
+    }
+
+    /// Uploads the meshes `world` needs that this renderer does not have yet (a renderer
+    /// reused for another trial's world builds only what is new there).
+    pub fn prepare(&mut self, assets: &SimAssets, world: &World) -> Result<(), RenderError> {
+        for (key, draw) in build_meshes(assets, world, |k| self.meshes.contains_key(k))? {
+            let m = &draw.mesh;
+            if m.is_empty() {
+                continue;
+            }
+            let vertices = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&key),
+                    contents: bytemuck::cast_slice(&m.positions),
+                    usage: wgpu::BufferUsages::VERTEX,
+                });
+            let texture = match &draw.texture {
+                Some(path) if draw.uvs.len() == m.positions.len() => {
+                    let bind = texture::load(
+                        &self.device,
+                        &self.queue,
+                        &self.texture_layout,
+                        &self.texture_sampler,
+                        path,
+                    )?;
+                    let uvs = self
+                        .device
+                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some(&key),
+                            contents: bytemuck::cast_slice(&draw.uvs),
+                            usage: wgpu::BufferUsages::VERTEX,
+                        });
+                    Some((bind, uvs))
+                }
+                _ => None,
+            };
+            let indices = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&key),
+                    contents: bytemuck::cast_slice(&m.indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                });
+            self.meshes.insert(
+                key,
+                GpuMesh {
+                    vertices,
+                    indices,
+                    index_count: m.indices.len() as u32,
+                    texture,
+                    centre: m.centre(),
+                },
+            );
+        }
+        Ok(())
+    }
+
+    /// Triangles drawn per frame for `world` (all of its meshes, as uploaded).
+    pub fn triangles(&self, assets: &SimAssets, world: &World) -> usize {
+        drawables(assets, world, &Look::default())
+            .iter()
+            .filter_map(|d| self.meshes.get(&d.key))
+            .map(|m| m.index_count as usize / 3)
+            .sum()
     }
 
     /// The options this renderer was made with.
@@ -373,35 +382,81 @@ impl Renderer {
         look: &Look,
         visibility: bool,
     ) -> Result<Frame, RenderError> {
-        let items = drawables(assets, world, look.counter_colour, look.wall_colour);
+        let items = drawables(assets, world, look);
         let (w, h) = (camera.width, camera.height);
-        let full = self.draw(camera, look, &items)?;
+        // The shadow map's centre: between the robot's base and the sink's basin.
+        let base = world.base_pose().translation.vector;
+        let [bx, by] = crate::scene::SINK_BASIN_CENTER;
+        let centre = nalgebra::Point3::new(
+            (base.x + bx) / 2.0,
+            (base.y + by) / 2.0,
+            crate::scene::COUNTER_HEIGHT,
+        );
+        let full = self.draw(camera, look, &items, self.options.shadows, centre)?;
         let mut unoccluded = BTreeMap::new();
         for it in items
             .iter()
             .filter(|d| visibility && d.id >= super::OBJECT_ID0)
         {
-            let alone = self.draw(camera, look, std::slice::from_ref(it))?;
+            let alone = self.draw(camera, look, std::slice::from_ref(it), false, centre)?;
             unoccluded.insert(
                 it.id,
                 alone.1.iter().filter(|v| **v == it.id).count() as u32,
             );
         }
-        Ok(Frame {
+        let mut frame = Frame {
             width: w,
             height: h,
             rgb: full.0,
             segmentation: full.1,
             depth: full.2,
             unoccluded,
-        })
+        };
+        if let Some(o) = &look.overlay {
+            o.composite(&mut frame);
+        }
+        Ok(frame)
     }
 
+    /// The scene-texture bind group of each item (loaded on first use), or none.
+    fn planar_binds(
+        &self,
+        items: &[Drawable],
+    ) -> Result<Vec<Option<wgpu::BindGroup>>, RenderError> {
+        let mut cache = self
+            .planar_textures
+            .lock()
+            .map_err(|_| RenderError::Readback("texture cache poisoned".into()))?;
+        items
+            .iter()
+            .map(|d| {
+                let Some(path) = &d.planar_texture else {
+                    return Ok(None);
+                };
+                if !cache.contains_key(path) {
+                    let bind = texture::load(
+                        &self.device,
+                        &self.queue,
+                        &self.texture_layout,
+                        &self.texture_sampler,
+                        path,
+                    )?;
+                    cache.insert(path.clone(), bind);
+                }
+                Ok(cache.get(path).cloned())
+            })
+            .collect()
+    }
+
+    /// Draws `items` (with the light's shadows when `shadows`; `centre` is the middle of the
+    /// workspace the shadow map covers) and reads the targets back.
     fn draw(
         &self,
         camera: &Camera,
         look: &Look,
         items: &[Drawable],
+        shadows: bool,
+        centre: nalgebra::Point3<f64>,
     ) -> Result<Targets, RenderError> {
         let (w, h) = (camera.width, camera.height);
         let dev = &self.device;
@@ -412,10 +467,14 @@ impl Renderer {
             .lock()
             .map_err(|_| RenderError::Readback("target cache poisoned".into()))?
             .remove(&(w, h))
-            .unwrap_or_else(|| TargetSet::new(dev, w, h));
-        let (colour, ids, depth_out, depth) = (&set.colour, &set.ids, &set.depth_out, &set.depth);
+            .unwrap_or_else(|| {
+                let shadow = ShadowMap::new(dev, &self.shadow_layout, &self.shadow_sampler);
+                TargetSet::new(dev, w, h, shadow)
+            });
+        let (colour, truth, depth) = (&set.colour, &set.truth, &set.depth);
 
         let vp = mat(&camera.view_proj());
+        let lvp = mat(&light_view_proj(look, centre));
         let cam_pos = camera.pose.translation.vector;
         let fwd = camera.pose.rotation * nalgebra::Vector3::z();
         let light = look.light_direction();
@@ -424,6 +483,7 @@ impl Renderer {
             .flat_map(|d| {
                 let u = DrawUniform {
                     view_proj: vp,
+                    light_view_proj: lvp,
                     model: mat(&d.pose.to_homogeneous()),
                     colour: [
                         d.colour[0] as f32,
@@ -439,7 +499,7 @@ impl Renderer {
                     ],
                     camera_pos: [cam_pos.x as f32, cam_pos.y as f32, cam_pos.z as f32, 0.35],
                     camera_fwd: [fwd.x as f32, fwd.y as f32, fwd.z as f32, 0.0],
-                    id: [d.id, 0, 0, 0],
+                    id: [d.id, shadows as u32, 0, 0],
                 };
                 let mut bytes = bytemuck::bytes_of(&u).to_vec();
                 bytes.resize(SLOT as usize, 0);
@@ -467,12 +527,37 @@ impl Renderer {
                 }),
             }],
         });
+        let planar = self.planar_binds(items)?;
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        if shadows {
+            // The shadow map: cleared, then every mesh that casts shadows, from the light.
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &set.shadow.view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.shadow_pipeline);
+            for (k, d) in items.iter().enumerate().filter(|(_, d)| d.casts_shadow) {
+                let Some(m) = self.meshes.get(&d.key) else {
+                    continue;
+                };
+                m.draw(&mut pass, &bind, k);
+            }
+        }
         {
             let views = [
                 colour.create_view(&Default::default()),
-                ids.create_view(&Default::default()),
-                depth_out.create_view(&Default::default()),
+                truth.create_view(&Default::default()),
             ];
             let sky = wgpu::Color {
                 r: 0.80,
@@ -495,12 +580,12 @@ impl Renderer {
             if let Some(a) = first.as_mut() {
                 a.ops.load = wgpu::LoadOp::Clear(sky);
             }
-            let mut far = clear(&views[2]);
+            let mut far = clear(&views[1]);
             if let Some(a) = far.as_mut() {
-                // Background depth: the bits of f32 infinity.
+                // Background: id 0 at the depth whose bits are f32 infinity.
                 a.ops.load = wgpu::LoadOp::Clear(wgpu::Color {
-                    r: f32::INFINITY.to_bits() as f64,
-                    g: 0.0,
+                    r: 0.0,
+                    g: f32::INFINITY.to_bits() as f64,
                     b: 0.0,
                     a: 0.0,
                 });
@@ -508,7 +593,7 @@ impl Renderer {
             let depth_view = depth.create_view(&Default::default());
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
-                color_attachments: &[first, clear(&views[1]), far],
+                color_attachments: &[first, far],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
                     depth_ops: Some(wgpu::Operations {
@@ -522,18 +607,44 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_pipeline(&self.pipeline);
-            for (k, d) in items.iter().enumerate() {
-                let Some(m) = self.meshes.get(&d.key) else {
-                    continue;
+            pass.set_bind_group(1, &set.shadow.bind, &[]);
+            let inverse = camera.pose.inverse();
+            let mut order: Vec<(f64, usize, &GpuMesh)> = items
+                .iter()
+                .enumerate()
+                .filter_map(|(k, d)| {
+                    let m = self.meshes.get(&d.key)?;
+                    Some(((inverse * d.pose * m.centre).z, k, m))
+                })
+                .collect();
+            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            // Switch pipelines only where the texturing changes.
+            let mut mode = 0u8;
+            for (_, k, m) in order {
+                let want = match (&planar[k], &m.texture) {
+                    (Some(_), _) => 2,
+                    (None, Some(_)) => 1,
+                    (None, None) => 0,
                 };
-                pass.set_bind_group(0, &bind, &[(k as u64 * SLOT) as u32]);
-                pass.set_vertex_buffer(0, m.buffer.slice(..));
-                pass.draw(0..m.vertices, 0..1);
+                if want != mode {
+                    mode = want;
+                    pass.set_pipeline(match mode {
+                        2 => &self.planar_pipeline,
+                        1 => &self.textured_pipeline,
+                        _ => &self.pipeline,
+                    });
+                    pass.set_bind_group(1, &set.shadow.bind, &[]);
+                }
+                if let Some(bind) = &planar[k] {
+                    pass.set_bind_group(2, bind, &[]);
+                } else if let Some((bind, uvs)) = &m.texture {
+                    pass.set_bind_group(2, bind, &[]);
+                    pass.set_vertex_buffer(1, uvs.slice(..));
+                }
+                m.draw(&mut pass, &bind, k);
             }
         }
-        // Readback: rows padded to 256 bytes (640 x 4 = 2560 is aligned; 224 x 4 = 896 is not).
-        let padded = set.padded;
-        for (tex, buf) in [colour, ids, depth_out].into_iter().zip(&set.buffers) {
+        for (tex, (buf, padded)) in [colour, truth].into_iter().zip(&set.buffers) {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture: tex,
@@ -545,7 +656,7 @@ impl Renderer {
                     buffer: buf,
                     layout: wgpu::TexelCopyBufferLayout {
                         offset: 0,
-                        bytes_per_row: Some(padded),
+                        bytes_per_row: Some(*padded),
                         rows_per_image: Some(h),
                     },
                 },
@@ -557,9 +668,9 @@ impl Renderer {
             );
         }
         self.queue.submit([enc.finish()]);
-        // Map all three, wait once.
+        // Map both, wait once.
         let (tx, rx) = std::sync::mpsc::channel();
-        for b in &set.buffers {
+        for (b, _) in &set.buffers {
             let tx = tx.clone();
             b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
                 let _ = tx.send(r);
@@ -576,65 +687,34 @@ impl Renderer {
                 .map_err(|e| RenderError::Readback(e.to_string()))?
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
         }
-        let mut raw: Vec<Vec<u8>> = Vec::new();
-        for b in &set.buffers {
-            let slice = b.slice(..);
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            let mut out = Vec::with_capacity((w * h * 4) as usize);
-            for row in 0..h as usize {
-                let start = row * padded as usize;
-                out.extend_from_slice(&view[start..start + (w * 4) as usize]);
-            }
-            drop(view);
-            b.unmap();
-            raw.push(out);
-        }
+        // Each buffer's pixels, row by row without the padding.
+        let read =
+            |(b, padded): &(wgpu::Buffer, u32), bytes: usize, each: &mut dyn FnMut(&[u8])| {
+                let view = b
+                    .slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| RenderError::Readback(e.to_string()))?;
+                for row in view.chunks(*padded as usize).take(h as usize) {
+                    row[..w as usize * bytes]
+                        .chunks_exact(bytes)
+                        .for_each(&mut *each);
+                }
+                drop(view);
+                b.unmap();
+                Ok::<(), RenderError>(())
+            };
+        let n = (w * h) as usize;
+        let mut rgb = Vec::with_capacity(n * 3);
+        let mut seg = Vec::with_capacity(n);
+        let mut dep = Vec::with_capacity(n);
+        read(&set.buffers[0], 4, &mut |p| rgb.extend_from_slice(&p[..3]))?;
+        read(&set.buffers[1], 8, &mut |p| {
+            seg.push(u32::from_le_bytes([p[0], p[1], p[2], p[3]]));
+            dep.push(f32::from_le_bytes([p[4], p[5], p[6], p[7]]));
+        })?;
         if let Ok(mut cache) = self.targets.lock() {
             cache.insert((w, h), set);
         }
-        let rgb = raw[0]
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
-        let seg = bytemuck::cast_slice::<u8, u32>(&raw[1]).to_vec();
-        let dep = bytemuck::cast_slice::<u8, u32>(&raw[2])
-            .iter()
-            .map(|b| f32::from_bits(*b))
-            .collect();
         Ok((rgb, seg, dep))
-    }
-}
-
-/// Appearance of a frame: the new-scene axis varies these.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Look {
-    /// Counter colour, sRGB 0..1.
-    pub counter_colour: [f64; 3],
-    /// Wall colour.
-    pub wall_colour: [f64; 3],
-    /// Light intensity (1 = default).
-    pub light_intensity: f64,
-    /// Light azimuth in degrees (about world z).
-    pub light_azimuth: f64,
-}
-
-impl Default for Look {
-    fn default() -> Self {
-        Self {
-            counter_colour: [0.76, 0.60, 0.42],
-            wall_colour: [0.85, 0.85, 0.82],
-            light_intensity: 1.0,
-            light_azimuth: 30.0,
-        }
-    }
-}
-
-impl Look {
-    /// Direction the light travels: from 50 degrees above the horizon at the azimuth.
-    pub fn light_direction(&self) -> [f64; 3] {
-        let (az, el) = (self.light_azimuth.to_radians(), 50f64.to_radians());
-        [-az.cos() * el.cos(), -az.sin() * el.cos(), -el.sin()]
     }
 }

@@ -1,51 +1,121 @@
-// sinkbench's one pipeline: Lambert shading with a directional light and ambient term, plus
-// the two ground-truth targets (object id, camera-frame depth in metres).
+// sinkbench's one pipeline: flat Lambert shading with a directional light and ambient term,
+// plus the ground-truth target (object id, camera-frame depth in metres as f32 bits).
+// Vertices carry positions only: each triangle's normal comes from the screen-space
+// derivatives of its world position, so meshes share corners between faces.
 
 struct Draw {
     view_proj: mat4x4<f32>,
+    light_view_proj: mat4x4<f32>, // world to the shadow map's clip space
     model: mat4x4<f32>,
     colour: vec4<f32>,
     light_dir: vec4<f32>,   // xyz: direction the light travels, w: intensity
     camera_pos: vec4<f32>,  // xyz: camera centre, w: ambient
     camera_fwd: vec4<f32>,  // xyz: optical axis (unit)
-    id: vec4<u32>,
+    id: vec4<u32>,          // x: segmentation id, y: 1 when the shadow map holds shadows
 };
 
 @group(0) @binding(0) var<uniform> d: Draw;
+@group(1) @binding(0) var shadow_map: texture_depth_2d;
+@group(1) @binding(1) var shadow_sampler: sampler_comparison;
+// The mesh's surface texture (a white texel for untextured meshes), times the draw's colour.
+@group(2) @binding(0) var surface: texture_2d<f32>;
+@group(2) @binding(1) var surface_sampler: sampler;
+
+// Depth offset (in the light's 0..1 depth, 4 m deep) below which a surface does not shadow
+// itself: about 2 mm.
+const SHADOW_BIAS: f32 = 0.0005;
+
+// The shadow pass: depth only, from the light.
+@vertex
+fn vs_shadow(@location(0) pos: vec3<f32>) -> @builtin(position) vec4<f32> {
+    return d.light_view_proj * d.model * vec4<f32>(pos, 1.0);
+}
+
+// 1 where the light reaches `world`, 0 in shadow.
+fn light_reaching(world: vec3<f32>) -> f32 {
+    if d.id.y == 0u {
+        return 1.0;
+    }
+    let l = d.light_view_proj * vec4<f32>(world, 1.0);
+    let uv = vec2<f32>(l.x * 0.5 + 0.5, 0.5 - l.y * 0.5);
+    let lit = textureSampleCompareLevel(shadow_map, shadow_sampler, uv, l.z - SHADOW_BIAS);
+    let inside = all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)) && l.z <= 1.0;
+    return select(1.0, lit, inside);
+}
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) normal: vec3<f32>,
-    @location(1) world: vec3<f32>,
+    @location(0) world: vec3<f32>,
 };
 
 @vertex
-fn vs_main(@location(0) pos: vec3<f32>, @location(1) normal: vec3<f32>) -> VsOut {
+fn vs_main(@location(0) pos: vec3<f32>) -> VsOut {
     var o: VsOut;
     let w = d.model * vec4<f32>(pos, 1.0);
     o.world = w.xyz;
     o.clip = d.view_proj * w;
-    o.normal = normalize((d.model * vec4<f32>(normal, 0.0)).xyz);
+    return o;
+}
+
+struct VsOutTextured {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) uv: vec2<f32>,
+};
+
+@vertex
+fn vs_textured(@location(0) pos: vec3<f32>, @location(1) uv: vec2<f32>) -> VsOutTextured {
+    var o: VsOutTextured;
+    let w = d.model * vec4<f32>(pos, 1.0);
+    o.world = w.xyz;
+    o.clip = d.view_proj * w;
+    o.uv = uv;
     return o;
 }
 
 struct FsOut {
     @location(0) colour: vec4<f32>,
-    @location(1) id: u32,
-    @location(2) depth: u32, // f32 bits: R32Float is not renderable on every GL adapter
+    // x: segmentation id; y: depth as f32 bits (float targets are not renderable on every
+    // GL adapter).
+    @location(1) truth: vec2<u32>,
 };
+
+// Flat Lambert shading of a surface of colour `albedo` at `world`, and its ground truth.
+fn shade(world: vec3<f32>, albedo: vec3<f32>) -> FsOut {
+    var o: FsOut;
+    let face = cross(dpdx(world), dpdy(world));
+    let n = select(vec3<f32>(0.0, 0.0, 1.0), normalize(face), dot(face, face) > 0.0);
+    // Two-sided: flip normals that face away from the camera.
+    let to_cam = normalize(d.camera_pos.xyz - world);
+    let nn = select(-n, n, dot(n, to_cam) >= 0.0);
+    let diffuse = max(dot(nn, -normalize(d.light_dir.xyz)), 0.0) * d.light_dir.w
+        * light_reaching(world);
+    let light = d.camera_pos.w + diffuse;
+    o.colour = vec4<f32>(clamp(albedo * light, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
+    o.truth = vec2<u32>(d.id.x, bitcast<u32>(dot(world - d.camera_pos.xyz, d.camera_fwd.xyz)));
+    return o;
+}
 
 @fragment
 fn fs_main(i: VsOut) -> FsOut {
-    var o: FsOut;
-    let n = normalize(i.normal);
-    // Two-sided: flip normals that face away from the camera.
-    let to_cam = normalize(d.camera_pos.xyz - i.world);
-    let nn = select(-n, n, dot(n, to_cam) >= 0.0);
-    let diffuse = max(dot(nn, -normalize(d.light_dir.xyz)), 0.0) * d.light_dir.w;
-    let shade = d.camera_pos.w + diffuse;
-    o.colour = vec4<f32>(clamp(d.colour.rgb * shade, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
-    o.id = d.id.x;
-    o.depth = bitcast<u32>(dot(i.world - d.camera_pos.xyz, d.camera_fwd.xyz));
-    return o;
+    return shade(i.world, d.colour.rgb);
+}
+
+// Scene textures (counter, wall) tile the face's plane every this many metres, projected
+// along the axis the face looks down (geometry.rs's PLANAR_TILE).
+const PLANAR_TILE: f32 = 0.25;
+
+@fragment
+fn fs_planar(i: VsOut) -> FsOut {
+    let a = abs(cross(dpdx(i.world), dpdy(i.world)));
+    let across = select(i.world.xy, i.world.xz, a.y >= a.z);
+    let uv = select(across, i.world.yz, a.x >= a.y && a.x >= a.z);
+    let texel = textureSampleLevel(surface, surface_sampler, uv / PLANAR_TILE, 0.0).rgb;
+    return shade(i.world, d.colour.rgb * texel);
+}
+
+@fragment
+fn fs_textured(i: VsOutTextured) -> FsOut {
+    let texel = textureSampleLevel(surface, surface_sampler, i.uv, 0.0).rgb;
+    return shade(i.world, d.colour.rgb * texel);
 }

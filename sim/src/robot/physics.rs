@@ -16,6 +16,7 @@ use super::merge::merge_fixed_links;
 use crate::error::{Result, SimError};
 use crate::math::iso_to_pose;
 use crate::settings::SimSettings;
+use crate::shapes::simplified_hull;
 
 /// Collision group of the robot's links.
 pub const ROBOT_GROUP: Group = Group::GROUP_1;
@@ -104,6 +105,17 @@ pub fn insert_robot(
                 referenced_by: desc.urdf_path.clone(),
                 message: "the mesh loader produced no shape (malformed or unsupported mesh)".into(),
             });
+        }
+    }
+
+    // Fewer hull corners, the same shape within a fraction of a millimetre: the links move
+    // every substep, and their bounding boxes and contact queries cost in proportion to the
+    // corners. (Objects and the sink keep their hulls as they are: simplifying those too was
+    // tried, and changed which trials the expert wins, for 1-2 ms a step.)
+    for ul in &mut urdf.links {
+        for c in &mut ul.colliders {
+            let simpler = simplified_hull(c.collider.shared_shape().clone());
+            c.collider.set_shape(simpler);
         }
     }
 
