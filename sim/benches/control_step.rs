@@ -1,4 +1,4 @@
-//! One 5 Hz control step (100 physics substeps at 500 Hz) of the WidowX with 10 objects on the
+//! One 5 Hz control step (50 physics substeps at 250 Hz) of the WidowX with 10 objects on the
 //! counter, as MuJoCo's anchor measures it (../shared/anchors/mujoco_wx250s_bench.py, c2/c3):
 //! `resting` holds the arm still beside 10 resting objects; `sweeping` moves the gripper 2 cm
 //! above the counter through them, so contacts are made and broken every step.

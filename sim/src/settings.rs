@@ -10,13 +10,16 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimSettings {
-    /// Physics rate in Hz (default 500, SimplerEnv Bridge `--sim-freq 500`).
+    /// Physics rate in Hz (default 250: 50 substeps per 5 Hz step. SimplerEnv's Bridge runs
+    /// PhysX at `--sim-freq 500`; here 500 Hz costs twice as much and the grasp tests pass at
+    /// both, with two internal PGS iterations at 250 Hz; docs/physics.md).
     pub physics_hz: f64,
     /// Control rate in Hz (default 5, BridgeData V2 and SimplerEnv `--control-freq 5`).
     pub control_hz: f64,
     /// Rapier solver iterations per substep (default 4).
     pub solver_iterations: usize,
-    /// Internal PGS iterations per solver iteration (default 1).
+    /// Internal PGS iterations per solver iteration (default 2: at 250 Hz with 1, a bowl held
+    /// by its rim slips 11 mm in a 2 s hold; with 2, 0.2 mm, for 5% more time).
     pub internal_pgs_iterations: usize,
     /// Contact spring natural frequency in Hz (default 60: a 5 N grip compresses about 1.5 mm
     /// per finger, like a rubber pad, which gives round toys a contact patch instead of a point
@@ -48,10 +51,10 @@ pub struct SimSettings {
 impl Default for SimSettings {
     fn default() -> Self {
         Self {
-            physics_hz: 500.0,
+            physics_hz: 250.0,
             control_hz: 5.0,
             solver_iterations: 4,
-            internal_pgs_iterations: 1,
+            internal_pgs_iterations: 2,
             contact_frequency: 60.0,
             contact_damping_ratio: 5.0,
             contact_recycling: false,
@@ -67,7 +70,7 @@ impl Default for SimSettings {
 }
 
 impl SimSettings {
-    /// Physics substeps per control step (default 100).
+    /// Physics substeps per control step (default 50).
     pub fn substeps(&self) -> usize {
         (self.physics_hz / self.control_hz).round().max(1.0) as usize
     }
