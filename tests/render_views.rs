@@ -374,3 +374,30 @@ fn a_scene_texture_paints_the_counter_and_nothing_else() {
         "the robot and the toy are untouched"
     );
 }
+
+/// A frame drawn for its truth alone (for policies that do not look) holds exactly the
+/// segmentation and depth of the full frame, with no picture; and the visible fractions that
+/// `render` counts from truth-only draws of each object agree with its pixels in the frame.
+#[test]
+fn a_truth_only_frame_has_the_full_frames_segmentation_and_depth() {
+    let w = world_with(&["green_cube", "eggplant", "carrot"]);
+    let r = Renderer::new(assets(), &w, RenderOptions::default()).unwrap();
+    let cam = Camera::bridge_sink(w.base_pose()).scaled(256, 256);
+    let full = r.render(assets(), &w, &cam, &Look::default()).unwrap();
+    let truth = r.render_truth(assets(), &w, &cam).unwrap();
+    assert!(truth.rgb.is_empty());
+    assert_eq!(full.rgb.len(), 256 * 256 * 3);
+    assert_eq!(truth.segmentation, full.segmentation);
+    let bits = |d: &[f32]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&truth.depth), bits(&full.depth));
+    for k in 0..3 {
+        let id = OBJECT_ID0 + k;
+        let seen = full.segmentation.iter().filter(|v| **v == id).count() as u32;
+        let alone = full.unoccluded[&id];
+        assert!(seen > 0, "object {k} is in view");
+        assert!(
+            alone >= seen,
+            "object {k}: {alone} pixels alone, {seen} in the scene"
+        );
+    }
+}

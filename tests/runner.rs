@@ -475,6 +475,9 @@ impl Policy for Looking {
     fn needs_privileged(&self) -> bool {
         true
     }
+    fn looks(&self) -> bool {
+        true
+    }
     fn reasons(&self) -> bool {
         true
     }

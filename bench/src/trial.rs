@@ -240,12 +240,12 @@ fn trial_loop(
     let render = match config.render {
         RenderMode::Always => true,
         RenderMode::Never => false,
-        RenderMode::Auto => !privileged || reasons,
+        RenderMode::Auto => policy.looks() || reasons,
     };
+    // Whether anyone sees the pictures: a policy that does not look (the expert) needs only the
+    // frames' truth (ids, depth) for its reasoning scores, drawn without colour or shadows.
+    let seen = policy.looks() || config.keep_images || config.videos;
     let renderer = if render {
-        // Shadows only where someone sees the picture: a privileged policy that does not look
-        // needs the frame's truth (ids, depth), which shadows do not change.
-        let seen = !privileged || config.keep_images || config.videos;
         let options = RenderOptions {
             backend: config.backend,
             shadows: config.shadows && seen,
@@ -287,12 +287,17 @@ fn trial_loop(
         let mut truth = None;
         let mut image = None;
         if let Some(r) = &renderer {
-            let frame = r
-                .render_with(assets, world, &camera, &look, false)
-                .map_err(|e| sim_err(&e))?;
+            let frame = if seen {
+                r.render_with(assets, world, &camera, &look, false)
+            } else {
+                r.render_truth(assets, world, &camera)
+            }
+            .map_err(|e| sim_err(&e))?;
             let ft = observe::frame_truth(assets, world, &frame, &camera);
-            obs.images.push(observe::camera_image(&frame));
-            for extra in &task.cameras {
+            if seen {
+                obs.images.push(observe::camera_image(&frame));
+            }
+            for extra in task.cameras.iter().filter(|_| seen) {
                 let cam = observe::extra_camera(world, *extra).scaled(256, 256);
                 let view = r
                     .render_with(assets, world, &cam, &ep.appearance, false)

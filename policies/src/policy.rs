@@ -84,6 +84,12 @@ pub trait Policy: Send {
         false
     }
 
+    /// Whether the policy looks at the camera images (default: unless it reads privileged
+    /// state). The runner draws colour only for policies that look, or when images are kept.
+    fn looks(&self) -> bool {
+        !self.needs_privileged()
+    }
+
     /// Whether the policy reasons (its steps go to steps.jsonl by default).
     fn reasons(&self) -> bool {
         false

@@ -10,8 +10,9 @@ use super::camera::Camera;
 use super::geometry::{build_meshes, drawables, Drawable};
 use super::look::Look;
 use super::options::{Backend, Frame, RenderError, RenderOptions};
+use super::pipelines::Pipelines;
 use super::shadow::{light_view_proj, ShadowMap};
-use super::targets::{TargetSet, COLOUR_FORMAT, TRUTH_FORMAT};
+use super::targets::TargetSet;
 use super::texture;
 use crate::assets::SimAssets;
 use crate::world::World;
@@ -31,6 +32,19 @@ struct DrawUniform {
 
 /// Read-back targets: RGB bytes, segmentation ids, depth.
 type Targets = (Vec<u8>, Vec<u32>, Vec<f32>);
+
+/// What a draw produces.
+#[derive(Clone, Copy)]
+enum Pass {
+    /// Colour and truth; with the light's shadows when `shadows` (`centre` is the middle of
+    /// the workspace the shadow map covers).
+    Full {
+        shadows: bool,
+        centre: nalgebra::Point3<f64>,
+    },
+    /// Segmentation and depth only.
+    Truth,
+}
 
 /// Uniform slots: dynamic offsets are multiples of 256 bytes, and a draw's uniform is 272.
 const SLOT: u64 = 512;
@@ -60,17 +74,9 @@ struct GpuMesh {
 pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::RenderPipeline,
-    shadow_pipeline: wgpu::RenderPipeline,
-    layout: wgpu::BindGroupLayout,
-    shadow_layout: wgpu::BindGroupLayout,
-    shadow_sampler: wgpu::Sampler,
-    textured_pipeline: wgpu::RenderPipeline,
-    planar_pipeline: wgpu::RenderPipeline,
+    pipelines: Pipelines,
     /// Scene textures by file, loaded when a look first asks for them.
     planar_textures: std::sync::Mutex<BTreeMap<std::path::PathBuf, wgpu::BindGroup>>,
-    texture_layout: wgpu::BindGroupLayout,
-    texture_sampler: wgpu::Sampler,
     meshes: BTreeMap<String, GpuMesh>,
     /// Adapter name and backend, for manifests.
     pub adapter: String,
@@ -125,162 +131,12 @@ impl Renderer {
             message: e.to_string(),
         })?;
 
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sinkbench shader"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("draw"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(
-                        std::mem::size_of::<DrawUniform>() as u64
-                    ),
-                },
-                count: None,
-            }],
-        });
-        let shadow_layout = ShadowMap::layout(&device);
-        let texture_layout = texture::layout(&device);
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("draw"),
-            bind_group_layouts: &[Some(&layout), Some(&shadow_layout)],
-            immediate_size: 0,
-        });
-        let shadow_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("shadow"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-        let vertex_layout = wgpu::VertexBufferLayout {
-            array_stride: 12,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3],
-        };
-        let target = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        };
-        // Untextured meshes read positions only; textured ones also their coordinates, from a
-        // second buffer (one interpolated value less per fragment for most of the scene).
-        let textured_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("draw textured"),
-            bind_group_layouts: &[Some(&layout), Some(&shadow_layout), Some(&texture_layout)],
-            immediate_size: 0,
-        });
-        let uv_layout = wgpu::VertexBufferLayout {
-            array_stride: 8,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![1 => Float32x2],
-        };
-        let main_pipeline = |label, layout: &wgpu::PipelineLayout, vs, fs, buffers: &[_]| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: Some(wgpu::Face::Back),
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: wgpu::TextureFormat::Depth32Float,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[target(COLOUR_FORMAT), target(TRUTH_FORMAT)],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let pipeline = main_pipeline(
-            "draw",
-            &pipeline_layout,
-            "vs_main",
-            "fs_main",
-            &[Some(vertex_layout.clone())],
-        );
-        let planar_pipeline = main_pipeline(
-            "draw planar-textured",
-            &textured_layout,
-            "vs_main",
-            "fs_planar",
-            &[Some(vertex_layout.clone())],
-        );
-        let textured_pipeline = main_pipeline(
-            "draw textured",
-            &textured_layout,
-            "vs_textured",
-            "fs_textured",
-            &[Some(vertex_layout.clone()), Some(uv_layout)],
-        );
-
-        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow"),
-            layout: Some(&shadow_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_shadow"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                // Slope-scaled, so that surfaces lit at a grazing angle do not shadow
-                // themselves.
-                bias: wgpu::DepthBiasState {
-                    constant: 2,
-                    slope_scale: 1.5,
-                    clamp: 0.0,
-                },
-            }),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
-        let shadow_sampler = ShadowMap::sampler(&device);
-        let texture_sampler = texture::sampler(&device);
+        let pipelines = Pipelines::new(&device, std::mem::size_of::<DrawUniform>() as u64);
         let mut renderer = Self {
-            textured_pipeline,
-            planar_pipeline,
+            pipelines,
             planar_textures: Default::default(),
-            texture_layout,
-            texture_sampler,
             device,
             queue,
-            pipeline,
-            shadow_pipeline,
-            shadow_layout,
-            shadow_sampler,
-            layout,
             meshes: BTreeMap::new(),
             adapter: name,
             options,
@@ -310,8 +166,8 @@ impl Renderer {
                     let bind = texture::load(
                         &self.device,
                         &self.queue,
-                        &self.texture_layout,
-                        &self.texture_sampler,
+                        &self.pipelines.texture_layout,
+                        &self.pipelines.texture_sampler,
                         path,
                     )?;
                     let uvs = self
@@ -392,13 +248,21 @@ impl Renderer {
             (base.y + by) / 2.0,
             crate::scene::COUNTER_HEIGHT,
         );
-        let full = self.draw(camera, look, &items, self.options.shadows, centre)?;
+        let full = self.draw(
+            camera,
+            look,
+            &items,
+            Pass::Full {
+                shadows: self.options.shadows,
+                centre,
+            },
+        )?;
         let mut unoccluded = BTreeMap::new();
         for it in items
             .iter()
             .filter(|d| visibility && d.id >= super::OBJECT_ID0)
         {
-            let alone = self.draw(camera, look, std::slice::from_ref(it), false, centre)?;
+            let alone = self.draw(camera, look, std::slice::from_ref(it), Pass::Truth)?;
             unoccluded.insert(
                 it.id,
                 alone.1.iter().filter(|v| **v == it.id).count() as u32,
@@ -416,6 +280,27 @@ impl Renderer {
             o.composite(&mut frame);
         }
         Ok(frame)
+    }
+
+    /// The ground truth of `world` from `camera` without the picture: segmentation and depth
+    /// (the same bytes [`Renderer::render_with`] gives), an empty `rgb`, and no visible
+    /// fractions. One cheap pass, for policies that do not look but whose reasoning is scored.
+    pub fn render_truth(
+        &self,
+        assets: &SimAssets,
+        world: &World,
+        camera: &Camera,
+    ) -> Result<Frame, RenderError> {
+        let items = drawables(assets, world, &Look::default());
+        let (_, segmentation, depth) = self.draw(camera, &Look::default(), &items, Pass::Truth)?;
+        Ok(Frame {
+            width: camera.width,
+            height: camera.height,
+            rgb: Vec::new(),
+            segmentation,
+            depth,
+            unoccluded: BTreeMap::new(),
+        })
     }
 
     /// The scene-texture bind group of each item (loaded on first use), or none.
@@ -437,8 +322,8 @@ impl Renderer {
                     let bind = texture::load(
                         &self.device,
                         &self.queue,
-                        &self.texture_layout,
-                        &self.texture_sampler,
+                        &self.pipelines.texture_layout,
+                        &self.pipelines.texture_sampler,
                         path,
                     )?;
                     cache.insert(path.clone(), bind);
@@ -448,16 +333,18 @@ impl Renderer {
             .collect()
     }
 
-    /// Draws `items` (with the light's shadows when `shadows`; `centre` is the middle of the
-    /// workspace the shadow map covers) and reads the targets back.
+    /// Draws `items` and reads the targets back (`rgb` empty for [`Pass::Truth`]).
     fn draw(
         &self,
         camera: &Camera,
         look: &Look,
         items: &[Drawable],
-        shadows: bool,
-        centre: nalgebra::Point3<f64>,
+        pass_kind: Pass,
     ) -> Result<Targets, RenderError> {
+        let (colour_wanted, shadows, centre) = match pass_kind {
+            Pass::Full { shadows, centre } => (true, shadows, centre),
+            Pass::Truth => (false, false, nalgebra::Point3::origin()),
+        };
         let (w, h) = (camera.width, camera.height);
         let dev = &self.device;
         // Targets and readback buffers are reused per size; a set is taken out of the cache
@@ -468,7 +355,11 @@ impl Renderer {
             .map_err(|_| RenderError::Readback("target cache poisoned".into()))?
             .remove(&(w, h))
             .unwrap_or_else(|| {
-                let shadow = ShadowMap::new(dev, &self.shadow_layout, &self.shadow_sampler);
+                let shadow = ShadowMap::new(
+                    dev,
+                    &self.pipelines.shadow_layout,
+                    &self.pipelines.shadow_sampler,
+                );
                 TargetSet::new(dev, w, h, shadow)
             });
         let (colour, truth, depth) = (&set.colour, &set.truth, &set.depth);
@@ -517,7 +408,7 @@ impl Renderer {
         });
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
-            layout: &self.layout,
+            layout: &self.pipelines.layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -527,7 +418,11 @@ impl Renderer {
                 }),
             }],
         });
-        let planar = self.planar_binds(items)?;
+        let planar = if colour_wanted {
+            self.planar_binds(items)?
+        } else {
+            Vec::new()
+        };
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         if shadows {
             // The shadow map: cleared, then every mesh that casts shadows, from the light.
@@ -546,7 +441,7 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_pipeline(&self.pipelines.shadow);
             for (k, d) in items.iter().enumerate().filter(|(_, d)| d.casts_shadow) {
                 let Some(m) = self.meshes.get(&d.key) else {
                     continue;
@@ -555,45 +450,37 @@ impl Renderer {
             }
         }
         {
-            let views = [
-                colour.create_view(&Default::default()),
-                truth.create_view(&Default::default()),
-            ];
+            let colour_view = colour.create_view(&Default::default());
+            let truth_view = truth.create_view(&Default::default());
             let sky = wgpu::Color {
                 r: 0.80,
                 g: 0.82,
                 b: 0.85,
                 a: 1.0,
             };
-            let clear = |c| {
+            let attach = |view, clear| {
                 Some(wgpu::RenderPassColorAttachment {
-                    view: c,
+                    view,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        load: wgpu::LoadOp::Clear(clear),
                         store: wgpu::StoreOp::Store,
                     },
                 })
             };
-            let mut first = clear(&views[0]);
-            if let Some(a) = first.as_mut() {
-                a.ops.load = wgpu::LoadOp::Clear(sky);
-            }
-            let mut far = clear(&views[1]);
-            if let Some(a) = far.as_mut() {
-                // Background: id 0 at the depth whose bits are f32 infinity.
-                a.ops.load = wgpu::LoadOp::Clear(wgpu::Color {
-                    r: 0.0,
-                    g: f32::INFINITY.to_bits() as f64,
-                    b: 0.0,
-                    a: 0.0,
-                });
-            }
+            // Background: id 0 at the depth whose bits are f32 infinity.
+            let far = wgpu::Color {
+                r: 0.0,
+                g: f32::INFINITY.to_bits() as f64,
+                b: 0.0,
+                a: 0.0,
+            };
+            let both = [attach(&colour_view, sky), attach(&truth_view, far)];
             let depth_view = depth.create_view(&Default::default());
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
-                color_attachments: &[first, far],
+                color_attachments: if colour_wanted { &both } else { &both[1..] },
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
                     depth_ops: Some(wgpu::Operations {
@@ -606,8 +493,6 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(1, &set.shadow.bind, &[]);
             let inverse = camera.pose.inverse();
             let mut order: Vec<(f64, usize, &GpuMesh)> = items
                 .iter()
@@ -618,33 +503,21 @@ impl Renderer {
                 })
                 .collect();
             order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            // Switch pipelines only where the texturing changes.
-            let mut mode = 0u8;
-            for (_, k, m) in order {
-                let want = match (&planar[k], &m.texture) {
-                    (Some(_), _) => 2,
-                    (None, Some(_)) => 1,
-                    (None, None) => 0,
-                };
-                if want != mode {
-                    mode = want;
-                    pass.set_pipeline(match mode {
-                        2 => &self.planar_pipeline,
-                        1 => &self.textured_pipeline,
-                        _ => &self.pipeline,
-                    });
-                    pass.set_bind_group(1, &set.shadow.bind, &[]);
+            if colour_wanted {
+                self.draw_lit(&mut pass, &set, &bind, &planar, &order);
+            } else {
+                pass.set_pipeline(&self.pipelines.truth);
+                for (_, k, m) in order {
+                    m.draw(&mut pass, &bind, k);
                 }
-                if let Some(bind) = &planar[k] {
-                    pass.set_bind_group(2, bind, &[]);
-                } else if let Some((bind, uvs)) = &m.texture {
-                    pass.set_bind_group(2, bind, &[]);
-                    pass.set_vertex_buffer(1, uvs.slice(..));
-                }
-                m.draw(&mut pass, &bind, k);
             }
         }
-        for (tex, (buf, padded)) in [colour, truth].into_iter().zip(&set.buffers) {
+        let copies: &[(&wgpu::Texture, &(wgpu::Buffer, u32))] = if colour_wanted {
+            &[(colour, &set.buffers[0]), (truth, &set.buffers[1])]
+        } else {
+            &[(truth, &set.buffers[1])]
+        };
+        for (tex, (buf, padded)) in copies {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture: tex,
@@ -668,9 +541,9 @@ impl Renderer {
             );
         }
         self.queue.submit([enc.finish()]);
-        // Map both, wait once.
+        // Map all, wait once.
         let (tx, rx) = std::sync::mpsc::channel();
-        for (b, _) in &set.buffers {
+        for (_, (b, _)) in copies {
             let tx = tx.clone();
             b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
                 let _ = tx.send(r);
@@ -682,7 +555,7 @@ impl Renderer {
                 timeout: None,
             })
             .map_err(|e| RenderError::Readback(e.to_string()))?;
-        for _ in &set.buffers {
+        for _ in copies {
             rx.recv()
                 .map_err(|e| RenderError::Readback(e.to_string()))?
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
@@ -704,10 +577,12 @@ impl Renderer {
                 Ok::<(), RenderError>(())
             };
         let n = (w * h) as usize;
-        let mut rgb = Vec::with_capacity(n * 3);
+        let mut rgb = Vec::with_capacity(if colour_wanted { n * 3 } else { 0 });
         let mut seg = Vec::with_capacity(n);
         let mut dep = Vec::with_capacity(n);
-        read(&set.buffers[0], 4, &mut |p| rgb.extend_from_slice(&p[..3]))?;
+        if colour_wanted {
+            read(&set.buffers[0], 4, &mut |p| rgb.extend_from_slice(&p[..3]))?;
+        }
         read(&set.buffers[1], 8, &mut |p| {
             seg.push(u32::from_le_bytes([p[0], p[1], p[2], p[3]]));
             dep.push(f32::from_le_bytes([p[4], p[5], p[6], p[7]]));
@@ -716,5 +591,42 @@ impl Renderer {
             cache.insert((w, h), set);
         }
         Ok((rgb, seg, dep))
+    }
+    /// The lit scene pass's draws, nearest first, switching pipelines only where the
+    /// texturing changes.
+    fn draw_lit(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        set: &TargetSet,
+        bind: &wgpu::BindGroup,
+        planar: &[Option<wgpu::BindGroup>],
+        order: &[(f64, usize, &GpuMesh)],
+    ) {
+        pass.set_pipeline(&self.pipelines.plain);
+        pass.set_bind_group(1, &set.shadow.bind, &[]);
+        let mut mode = 0u8;
+        for &(_, k, m) in order {
+            let want = match (&planar[k], &m.texture) {
+                (Some(_), _) => 2,
+                (None, Some(_)) => 1,
+                (None, None) => 0,
+            };
+            if want != mode {
+                mode = want;
+                pass.set_pipeline(match mode {
+                    2 => &self.pipelines.planar,
+                    1 => &self.pipelines.textured,
+                    _ => &self.pipelines.plain,
+                });
+                pass.set_bind_group(1, &set.shadow.bind, &[]);
+            }
+            if let Some(b) = &planar[k] {
+                pass.set_bind_group(2, b, &[]);
+            } else if let Some((b, uvs)) = &m.texture {
+                pass.set_bind_group(2, b, &[]);
+                pass.set_vertex_buffer(1, uvs.slice(..));
+            }
+            m.draw(pass, bind, k);
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! Where it sits in the data flow: after each control step a [`Renderer`] (taken from a
 //! [`RenderPool`] shared by the trials running at once) draws the [`crate::World`] from a
 //! [`Camera`]: a shadow map from the light, then colour and the ground-truth target (object id,
-//! depth), read back as a [`Frame`]: the policy's 256x256 RGB view (the 640x480 camera's
+//! depth; or the truth alone, for frames nobody looks at), read back as a [`Frame`]: the policy's 256x256 RGB view (the 640x480 camera's
 //! intrinsics scaled, as bridge_orig resizes its images), depth in metres, per-object
 //! segmentation, and the ECoT-frame annotations (gripper pixel, object boxes with their
 //! visible fraction). Optionally the real sink photograph replaces the background
@@ -21,6 +21,7 @@ mod gpu;
 mod look;
 mod options;
 mod overlay;
+mod pipelines;
 mod pool;
 mod shadow;
 mod targets;

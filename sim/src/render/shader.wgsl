@@ -119,3 +119,10 @@ fn fs_textured(i: VsOutTextured) -> FsOut {
     let texel = textureSampleLevel(surface, surface_sampler, i.uv, 0.0).rgb;
     return shade(i.world, d.colour.rgb * texel);
 }
+
+// The truth alone (no colour target), for frames nobody looks at: the same values as
+// `shade`'s truth.
+@fragment
+fn fs_truth(i: VsOut) -> @location(0) vec2<u32> {
+    return vec2<u32>(d.id.x, bitcast<u32>(dot(i.world - d.camera_pos.xyz, d.camera_fwd.xyz)));
+}
