@@ -99,8 +99,10 @@ const OBSTACLE_RISE: f64 = 0.012;
 const TWIST_COST: f64 = 0.003;
 /// Shifts of a long toy's grasp along it that are tried (m).
 const SLIDES: [f64; 7] = [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03];
-/// Room traded for a metre of shift from the catalog's grasp (m/m).
-const SLIDE_COST: f64 = 0.2;
+/// Room traded for a metre of shift from the catalog's grasp (m/m): a grasp off a light toy's
+/// centre of mass lets it pivot between the pads (at 0.2 a banana by the sink, held 3 cm off
+/// centre, swung down; at 0.5 about 1 cm off, and held).
+const SLIDE_COST: f64 = 0.5;
 /// Room traded for a metre of reach beyond the catalog grasp's (m/m): the far edge of the
 /// workspace is where top-down grasps stop being reachable.
 const REACH_COST: f64 = 0.6;
