@@ -9,7 +9,8 @@ use std::sync::{Arc, OnceLock};
 use candle_core::{Device, Tensor};
 use serde_json::Value;
 use sinkbench_policies::prismatic::{
-    checkpoint_hash, ModelError, Preset, PrismaticVla, VlaOptions, VlaPolicy,
+    checkpoint_hash, Batcher, GenerationRequest, ModelError, Preset, PrismaticVla, VlaOptions,
+    VlaPolicy,
 };
 use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 
@@ -379,4 +380,87 @@ fn the_checkpoint_hash_follows_the_weights() {
     std::fs::write(&shard, bytes).unwrap();
     assert_ne!(a, checkpoint_hash(&dir).unwrap());
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Requests for the batch tests: the golden image and two altered copies (so that rows that
+/// leaked into each other would change their tokens), under ECoT's prompt, plus one under
+/// OpenVLA's shorter prompt (a length of its own runs alone).
+fn batch_requests(m: &PrismaticVla) -> Vec<GenerationRequest> {
+    let r = record();
+    let (img, w, h) = rgb("image_224.png");
+    let flipped: Vec<u8> = img.chunks(3).rev().flatten().copied().collect();
+    let dark: Vec<u8> = img.iter().map(|v| v / 3).collect();
+    let ecot = ids(&r["presets"]["ecot"]["prompt_ids"]);
+    let openvla = ids(&r["presets"]["openvla"]["prompt_ids"]);
+    [
+        (&img, &ecot),
+        (&flipped, &ecot),
+        (&dark, &ecot),
+        (&img, &openvla),
+    ]
+    .into_iter()
+    .map(|(rgb, ids)| GenerationRequest {
+        pixels: m.pixel_values(rgb, w, h).unwrap(),
+        ids: ids.clone(),
+    })
+    .collect()
+}
+
+#[test]
+fn golden_batched_generation_equals_each_request_alone() {
+    let m = model();
+    let requests = batch_requests(&m);
+    let budget = 160;
+    let alone: Vec<Vec<u32>> = requests
+        .iter()
+        .map(|q| m.generate(&q.pixels, &q.ids, budget).unwrap().tokens)
+        .collect();
+    let batched = m.generate_batch(&requests, budget).unwrap();
+    for (k, (a, b)) in alone.iter().zip(&batched).enumerate() {
+        assert_eq!(&b.tokens, a, "request {k}");
+        assert_eq!(b.prompt_ids, requests[k].ids);
+    }
+    // The golden request's tokens are still the reference's, and the altered images make
+    // other chains (or the test would not see rows mixing).
+    let golden = ids(&record()["presets"]["ecot"]["tokens"]);
+    assert_eq!(alone[0], golden[..alone[0].len()]);
+    assert!(alone[1] != alone[0] || alone[2] != alone[0]);
+}
+
+#[test]
+fn trials_asking_at_once_share_a_batch_and_get_their_own_answers() {
+    let m = model();
+    let requests = batch_requests(&m);
+    let ecot: Vec<GenerationRequest> = requests[..3].to_vec();
+    let alone: Vec<Vec<u32>> = ecot
+        .iter()
+        .map(|q| m.generate(&q.pixels, &q.ids, 40).unwrap().tokens)
+        .collect();
+    // Three trials asking at once fill a batch of three: one batch, no waiting for the 10 s.
+    let batcher = Arc::new(Batcher::new(
+        m.clone(),
+        3,
+        std::time::Duration::from_secs(10),
+    ));
+    let answers: Vec<Vec<u32>> = std::thread::scope(|s| {
+        let handles: Vec<_> = ecot
+            .iter()
+            .map(|q| {
+                let b = batcher.clone();
+                s.spawn(move || b.generate(q.clone(), 40).unwrap().tokens)
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(answers, alone);
+    assert_eq!(batcher.counts(), (3, 1));
+    // A request alone waits its time and then runs by itself.
+    let short = Arc::new(Batcher::new(
+        m.clone(),
+        3,
+        std::time::Duration::from_millis(5),
+    ));
+    let one = short.generate(ecot[0].clone(), 40).unwrap();
+    assert_eq!(one.tokens, alone[0]);
+    assert_eq!(short.counts(), (1, 1));
 }

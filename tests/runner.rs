@@ -387,6 +387,68 @@ fn an_in_process_ecot_checkpoint_evaluates_through_the_runner() {
     );
 }
 
+/// Each step's chain and action in steps.jsonl, by trial and step.
+fn chains(dir: &Path) -> Vec<String> {
+    let mut out: Vec<String> = std::fs::read_to_string(dir.join("steps.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let v: serde_json::Value = serde_json::from_str(line).unwrap();
+            format!(
+                "{} {} {} {} {}",
+                v["task"],
+                v["trial"],
+                v["record"]["step"],
+                v["record"]["text"],
+                v["record"]["action"]
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn batched_in_process_steps_give_the_same_results_as_unbatched() {
+    let ckpt = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot");
+    let run = |name: &str, batch: usize| {
+        let settings = ModelSettings {
+            batch,
+            ..Default::default()
+        };
+        let spec = PolicySpec::with_model("ecot", Some(&ckpt), &[], 30.0, &settings).unwrap();
+        let out = tmp(name);
+        let mut opts = options(out.clone(), 2, 2);
+        opts.suites = vec![fixture("runner_vla.yaml")];
+        opts.trial = TrialConfig::default();
+        evaluate(&opts, &spec, assets()).unwrap();
+        out
+    };
+    let (alone, batched) = (run("ecot-batch1", 1), run("ecot-batch2", 2));
+    assert_eq!(timeless(&alone), timeless(&batched));
+    let (a, b) = (chains(&alone), chains(&batched));
+    assert_eq!(a.len(), 40);
+    assert!(a[0].contains("TASK:"), "{}", a[0]);
+    assert_eq!(a, b);
+    // The two trials' steps did share batches.
+    let batch_of = |dir: &Path| -> Vec<u64> {
+        std::fs::read_to_string(dir.join("steps.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v["record"]["info"]["batch"].as_u64().unwrap()
+            })
+            .collect()
+    };
+    assert!(batch_of(&alone).iter().all(|n| *n == 1));
+    let shared = batch_of(&batched).iter().filter(|n| **n == 2).count();
+    assert!(
+        shared >= 20,
+        "only {shared} of 40 steps ran in a batch of two"
+    );
+}
+
 #[test]
 fn videos_have_one_captioned_frame_per_step() {
     use image::AnimationDecoder;

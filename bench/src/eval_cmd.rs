@@ -46,6 +46,10 @@ pub struct EvalArgs {
     /// Generation budget of in-process models (default: 7 for openvla, 1024 for the others).
     #[arg(long)]
     pub max_new_tokens: Option<usize>,
+    /// In-process models: run the steps of up to N trials at once as one batch (pays on a GPU;
+    /// set it to --jobs). Results do not depend on it on the CPU.
+    #[arg(long, default_value_t = 1)]
+    pub batch: usize,
     /// openpi servers: actions played from each returned chunk before asking again (default:
     /// the whole chunk).
     #[arg(long)]
@@ -113,6 +117,7 @@ impl Default for EvalArgs {
             unnorm_key: "bridge_orig".into(),
             freeze_every: None,
             max_new_tokens: None,
+            batch: 1,
             replan_every: None,
             urls: Vec::new(),
             timeout: 30.0,
@@ -172,6 +177,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             prompt_template: None,
         },
         replan_every: args.replan_every,
+        batch: args.batch,
     };
     let spec = PolicySpec::with_model(
         &args.policy,

@@ -6,7 +6,10 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use sinkbench_policies::expert::ExpertPolicy;
 use sinkbench_policies::fakes::{RandomPolicy, ReplayPolicy, ZeroPolicy};
-use sinkbench_policies::prismatic::{checkpoint_hash, Preset, PrismaticVla, VlaOptions, VlaPolicy};
+use sinkbench_policies::prismatic::batcher::DEFAULT_WAIT;
+use sinkbench_policies::prismatic::{
+    checkpoint_hash, Batcher, Preset, PrismaticVla, VlaOptions, VlaPolicy,
+};
 use sinkbench_policies::remote::{
     OpenPiClient, OpenPiOptions, OpenPiPolicy, RemoteClient, RemoteOptions, RemotePolicy,
 };
@@ -21,6 +24,8 @@ pub struct ModelSettings {
     pub vla: VlaOptions,
     /// openpi servers: actions played from each chunk before the next request (default all).
     pub replan_every: Option<usize>,
+    /// In-process models: the most trials whose steps run as one batch (0 or 1: no batching).
+    pub batch: usize,
 }
 
 /// The candle device a `--device` value names.
@@ -46,6 +51,8 @@ pub fn model_device(name: &str) -> Result<candle_core::Device> {
 #[derive(Clone)]
 struct InProcess {
     model: Arc<PrismaticVla>,
+    /// Shared by every trial's policy when steps are batched.
+    batcher: Option<Arc<Batcher>>,
     preset: Preset,
     options: VlaOptions,
     hash: String,
@@ -153,8 +160,11 @@ impl PolicySpec {
                 // Check the options (the unnorm key) once, here, rather than in every trial.
                 VlaPolicy::new(loaded.clone(), preset, model.vla.clone(), hash.clone())
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
+                let batcher = (model.batch > 1)
+                    .then(|| Arc::new(Batcher::new(loaded.clone(), model.batch, DEFAULT_WAIT)));
                 spec.vla = Some(InProcess {
                     model: loaded,
+                    batcher,
                     preset,
                     options: model.vla.clone(),
                     hash,
@@ -183,10 +193,13 @@ impl PolicySpec {
             },
             "openvla" | "ecot" | "ecot-gt" | "rad" => {
                 let v = self.vla.as_ref().expect("loaded in new");
-                Box::new(
+                let policy =
                     VlaPolicy::new(v.model.clone(), v.preset, v.options.clone(), v.hash.clone())
-                        .expect("checked in new"),
-                )
+                        .expect("checked in new");
+                match &v.batcher {
+                    Some(b) => Box::new(policy.batched(b.clone())),
+                    None => Box::new(policy),
+                }
             }
             _ => Box::new(ExpertPolicy::default()),
         }

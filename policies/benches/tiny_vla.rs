@@ -1,7 +1,8 @@
 //! Per-step latency of the in-process OpenVLA/ECoT model on the tiny fixture checkpoint
 //! (tests/fixtures/tiny-ecot: the real architecture, narrow): one `act` from a 256x256 camera
 //! image, for the ECoT preset (image, prompt, a 122-token chain and the action) and the
-//! OpenVLA preset (7 action tokens), and the prefill (vision + projector + prompt) alone.
+//! OpenVLA preset (7 action tokens), and the prefill (vision + projector + prompt) alone; and
+//! four ECoT generations (64 tokens each) one after the other against one batch of four.
 //! It measures the pipeline's overhead, not a 7B model's speed (see README: in-process models).
 
 use std::path::Path;
@@ -9,7 +10,9 @@ use std::sync::Arc;
 
 use candle_core::Device;
 use criterion::{criterion_group, criterion_main, Criterion};
-use sinkbench_policies::prismatic::{Preset, PrismaticVla, VlaOptions, VlaPolicy};
+use sinkbench_policies::prismatic::{
+    GenerationRequest, Preset, PrismaticVla, VlaOptions, VlaPolicy,
+};
 use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 
 const INSTRUCTION: &str = "put the carrot on the plate";
@@ -50,6 +53,22 @@ fn bench(c: &mut Criterion) {
     let ids = model.prompt_ids(&Preset::Ecot.prompt(INSTRUCTION)).unwrap();
     group.bench_function("prefill_ecot", |b| {
         b.iter(|| model.prefill(&pixels, &ids).unwrap())
+    });
+    let requests: Vec<GenerationRequest> = (0..4)
+        .map(|_| GenerationRequest {
+            pixels: pixels.clone(),
+            ids: ids.clone(),
+        })
+        .collect();
+    group.bench_function("four_ecot_one_by_one", |b| {
+        b.iter(|| {
+            for r in &requests {
+                model.generate(&r.pixels, &r.ids, 64).unwrap();
+            }
+        })
+    });
+    group.bench_function("four_ecot_as_one_batch", |b| {
+        b.iter(|| model.generate_batch(&requests, 64).unwrap())
     });
     group.finish();
 }

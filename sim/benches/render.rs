@@ -1,9 +1,10 @@
 //! Milliseconds per frame of the Bridge sink view (colour + depth + segmentation read back)
 //! with the arm and 10 objects in the sink, on whatever adapter the machine picks (lavapipe
 //! here once scripts/setup.sh ran). `view` is the camera's native 640x480; `view_at_256x256`
-//! renders the policy's size directly, as the runner does (`_no_shadows`: without the shadow
-//! pass, as for a privileged policy that does not look); `with_truth` adds one 640x480 pass
-//! per object for the visible fractions. The `two_threads_*` cases render 256x256 frames from
+//! renders the policy's size directly, as the runner does for policies that look
+//! (`_no_shadows`: without the shadow pass); `truth_only_at_256x256` draws segmentation and
+//! depth alone, as the runner does for the expert, which does not look; `with_truth` adds one
+//! 640x480 pass per object for the visible fractions. The `two_threads_*` cases render 256x256 frames from
 //! two threads at once, each with its own device or both on one, and report the time per pair.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -93,6 +94,9 @@ fn bench(c: &mut Criterion) {
             flat.render_with(&assets, &w, &small, &look, false)
                 .expect("frame")
         })
+    });
+    g.bench_function("truth_only_at_256x256", |b| {
+        b.iter(|| r.render_truth(&assets, &w, &small).expect("frame"))
     });
     g.bench_function("with_truth", |b| {
         b.iter(|| r.render(&assets, &w, &cam, &look).expect("frame"))

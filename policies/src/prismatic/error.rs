@@ -82,6 +82,9 @@ pub enum ModelError {
         /// The model's `max_position_embeddings`.
         max: usize,
     },
+    /// Requests that cannot share a batch, or a batch that failed for all its requests.
+    #[error("batched generation: {0}")]
+    Batch(String),
     /// A tensor operation failed (shapes, device, dtype).
     #[error("tensor operation: {0}")]
     Candle(#[from] candle_core::Error),

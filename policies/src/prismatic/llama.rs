@@ -129,9 +129,29 @@ impl Llama {
         Ok(self.embed.forward(&ids)?)
     }
 
+    /// Embeddings `[B, T, hidden]` of `B` id sequences of one length `T`.
+    pub fn embed_batch(&self, ids: &[&[u32]]) -> Result<Tensor> {
+        let t = ids.first().map_or(0, |s| s.len());
+        if let Some(s) = ids.iter().find(|s| s.len() != t) {
+            return Err(ModelError::Batch(format!(
+                "sequences of {t} and {} ids in one batch",
+                s.len()
+            )));
+        }
+        let flat: Vec<u32> = ids.iter().flat_map(|s| s.iter().copied()).collect();
+        let ids = Tensor::from_vec(flat, (ids.len(), t), self.cos.device())?;
+        Ok(self.embed.forward(&ids)?)
+    }
+
     /// Runs `[1, T, hidden]` embeddings after the cached positions and returns the logits of
     /// the last position, `[vocab]` in f32.
     pub fn forward(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+        Ok(self.forward_batch(embeds, cache)?.flatten_all()?)
+    }
+
+    /// Runs `[B, T, hidden]` embeddings (`B` sequences at the same positions) after the cached
+    /// positions and returns each sequence's last-position logits, `[B, vocab]` in f32.
+    pub fn forward_batch(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
         let (_, t, _) = embeds.dims3()?;
         let start = cache.len;
         let max = self.config.max_position_embeddings;
@@ -165,7 +185,7 @@ impl Llama {
         Ok(self
             .lm_head
             .forward(&last)?
-            .flatten_all()?
+            .squeeze(1)?
             .to_dtype(DType::F32)?)
     }
 

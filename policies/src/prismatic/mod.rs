@@ -4,12 +4,14 @@
 //! Where it sits in the data flow: the runner hands a [`VlaPolicy`] the 256x256 camera image;
 //! [`preprocess`] resizes and normalizes it for each [`vit`] backbone (DINOv2 + SigLIP, fused per
 //! patch); the [`projector`] maps the patches into [`llama`]'s width, where they sit after BOS;
-//! [`model`] decodes greedily; [`policy`] turns the tokens into an ECoT chain (crate::ecot) and
+//! [`model`] decodes greedily, alone or, through a [`batcher`], in batches across the trials
+//! running at once; [`policy`] turns the tokens into an ECoT chain (crate::ecot) and
 //! a Bridge action (crate::openvla). [`config`] and [`weights`] read the checkpoint folder.
 //!
 //! The golden tests (tests/policies_golden.rs) check every stage against a tiny checkpoint of
 //! the exact architecture built with timm and transformers (policies/reference/).
 
+pub mod batcher;
 pub mod config;
 pub mod error;
 pub mod llama;
@@ -20,7 +22,8 @@ pub mod projector;
 pub mod vit;
 pub mod weights;
 
+pub use batcher::Batcher;
 pub use config::VlaConfig;
 pub use error::ModelError;
-pub use model::{Generation, PrismaticVla};
+pub use model::{Generation, GenerationRequest, PrismaticVla};
 pub use policy::{checkpoint_hash, Preset, VlaOptions, VlaPolicy};

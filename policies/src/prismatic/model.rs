@@ -35,6 +35,16 @@ pub struct PrismaticVla {
     dtype: DType,
 }
 
+/// One generation of a batch: the backbones' pixels ([`PrismaticVla::pixel_values`]) and
+/// the prompt's ids ([`PrismaticVla::prompt_ids`]).
+#[derive(Clone, Debug)]
+pub struct GenerationRequest {
+    /// Each backbone's pixels `[1, 3, 224, 224]`.
+    pub pixels: Vec<Tensor>,
+    /// The prompt's ids, BOS first.
+    pub ids: Vec<u32>,
+}
+
 /// What one greedy generation produced.
 #[derive(Clone, Debug)]
 pub struct Generation {
@@ -46,6 +56,8 @@ pub struct Generation {
     pub prefill_s: f64,
     /// Seconds spent generating tokens after the first.
     pub decode_s: f64,
+    /// Requests in the batch this generation ran in (1: alone).
+    pub batch: usize,
 }
 
 impl Generation {
@@ -215,7 +227,101 @@ impl PrismaticVla {
             tokens,
             prefill_s,
             decode_s: t1.elapsed().as_secs_f64(),
+            batch: 1,
         })
+    }
+
+    /// Greedy generations of several requests at once, each up to `max_new` tokens. Requests
+    /// whose prompts are equally long run as one batch: one forward pass per token for all
+    /// of them, which is what makes batching pay on a GPU. Each result is its request's own
+    /// [`PrismaticVla::generate`] (on the CPU the same bits: tests/policies_golden.rs); rows
+    /// that reach EOS early ride along, ignored, until the batch's last one stops. The times
+    /// of a batch are given to each of its rows.
+    pub fn generate_batch(
+        &self,
+        requests: &[GenerationRequest],
+        max_new: usize,
+    ) -> Result<Vec<Generation>> {
+        let mut out: Vec<Option<Generation>> = vec![None; requests.len()];
+        let mut lengths: Vec<usize> = requests.iter().map(|r| r.ids.len()).collect();
+        lengths.sort_unstable();
+        lengths.dedup();
+        for len in lengths {
+            let rows: Vec<usize> = (0..requests.len())
+                .filter(|&k| requests[k].ids.len() == len)
+                .collect();
+            let group: Vec<&GenerationRequest> = rows.iter().map(|&k| &requests[k]).collect();
+            let generations = if let [one] = group.as_slice() {
+                vec![self.generate(&one.pixels, &one.ids, max_new)?]
+            } else {
+                self.generate_equal(&group, max_new)?
+            };
+            for (k, g) in rows.into_iter().zip(generations) {
+                out[k] = Some(g);
+            }
+        }
+        out.into_iter()
+            .map(|g| g.ok_or_else(|| ModelError::Batch("a request got no generation".into())))
+            .collect()
+    }
+
+    /// One batch of requests with prompts of one length.
+    fn generate_equal(
+        &self,
+        group: &[&GenerationRequest],
+        max_new: usize,
+    ) -> Result<Vec<Generation>> {
+        let eos = self.llm.config.eos_token_id;
+        let t0 = Instant::now();
+        let pixels = (0..self.backbones.len())
+            .map(|b| {
+                let each: Vec<&Tensor> = group.iter().map(|r| &r.pixels[b]).collect();
+                Ok(Tensor::cat(&each, 0)?)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let patches = self.projected_patches(&pixels)?;
+        let ids: Vec<&[u32]> = group.iter().map(|r| r.ids.as_slice()).collect();
+        let text = self.llm.embed_batch(&ids)?;
+        let rest = text.dim(1)? - 1;
+        let embeds = Tensor::cat(
+            &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, rest)?],
+            1,
+        )?;
+        let mut cache = self.llm.cache();
+        let mut logits = self.llm.forward_batch(&embeds, &mut cache)?;
+        let prefill_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); group.len()];
+        let mut done = vec![max_new == 0; group.len()];
+        while done.iter().any(|d| !d) {
+            let next = logits.argmax(1)?.to_vec1::<u32>()?;
+            for (k, &t) in next.iter().enumerate() {
+                if !done[k] {
+                    tokens[k].push(t);
+                    done[k] = t == eos || tokens[k].len() == max_new;
+                }
+            }
+            if done.iter().all(|d| *d) {
+                break;
+            }
+            let feed: Vec<[u32; 1]> = next.iter().map(|&t| [t]).collect();
+            let feed: Vec<&[u32]> = feed.iter().map(|t| t.as_slice()).collect();
+            logits = self
+                .llm
+                .forward_batch(&self.llm.embed_batch(&feed)?, &mut cache)?;
+        }
+        let decode_s = t1.elapsed().as_secs_f64();
+        Ok(group
+            .iter()
+            .zip(tokens)
+            .map(|(r, tokens)| Generation {
+                prompt_ids: r.ids.clone(),
+                tokens,
+                prefill_s,
+                decode_s,
+                batch: group.len(),
+            })
+            .collect())
     }
 
     /// The text of `tokens`, special tokens skipped.

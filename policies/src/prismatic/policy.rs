@@ -10,7 +10,8 @@ use std::sync::Arc;
 
 use sha2::{Digest, Sha256};
 
-use super::model::{Generation, PrismaticVla};
+use super::batcher::Batcher;
+use super::model::{Generation, GenerationRequest, PrismaticVla};
 use crate::ecot::{parse_chain, prompt};
 use crate::error::{PolicyError, Result};
 use crate::observation::Observation;
@@ -99,6 +100,8 @@ impl Default for VlaOptions {
 /// One trial's view of a shared model.
 pub struct VlaPolicy {
     model: Arc<PrismaticVla>,
+    /// Shared with the run's other trials when their steps are batched.
+    batcher: Option<Arc<Batcher>>,
     preset: Preset,
     options: VlaOptions,
     stats: ActionStats,
@@ -138,6 +141,7 @@ impl VlaPolicy {
         let tokens = ActionTokenizer::new(model.config.unpadded_vocab());
         Ok(VlaPolicy {
             model,
+            batcher: None,
             preset,
             options,
             stats,
@@ -147,6 +151,14 @@ impl VlaPolicy {
             frozen: None,
             step: 0,
         })
+    }
+
+    /// Runs this policy's generations through `batcher` (over the same model), batched with
+    /// the other trials' that share it.
+    pub fn batched(mut self, batcher: Arc<Batcher>) -> Self {
+        self.model = batcher.model().clone();
+        self.batcher = Some(batcher);
+        self
     }
 
     fn prompt(&self) -> String {
@@ -229,10 +241,11 @@ impl Policy for VlaPolicy {
             .options
             .max_new_tokens
             .unwrap_or(self.preset.max_new_tokens());
-        let generation = self
-            .model
-            .generate(&pixels, &ids, budget)
-            .map_err(model_err)?;
+        let generation = match &self.batcher {
+            Some(b) => b.generate(GenerationRequest { pixels, ids }, budget),
+            None => self.model.generate(&pixels, &ids, budget),
+        }
+        .map_err(model_err)?;
         let decoded = self.decode(&generation)?;
         let mut step = Step::action(decoded.action);
         if self.preset.reasons() {
@@ -254,6 +267,7 @@ impl Policy for VlaPolicy {
             decoded.action_tokens_valid.into(),
         );
         step.info.insert("frozen".into(), (!refresh).into());
+        step.info.insert("batch".into(), generation.batch.into());
         self.step += 1;
         Ok(step)
     }
