@@ -163,13 +163,7 @@ impl Renderer {
                 });
             let texture = match &draw.texture {
                 Some(path) if draw.uvs.len() == m.positions.len() => {
-                    let bind = texture::load(
-                        &self.device,
-                        &self.queue,
-                        &self.pipelines.texture_layout,
-                        &self.pipelines.texture_sampler,
-                        path,
-                    )?;
+                    let bind = self.load_texture(path)?;
                     let uvs = self
                         .device
                         .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -303,6 +297,17 @@ impl Renderer {
         })
     }
 
+    /// A surface texture from `path`, bound for drawing.
+    fn load_texture(&self, path: &std::path::Path) -> Result<wgpu::BindGroup, RenderError> {
+        texture::load(
+            &self.device,
+            &self.queue,
+            &self.pipelines.texture_layout,
+            &self.pipelines.texture_sampler,
+            path,
+        )
+    }
+
     /// The scene-texture bind group of each item (loaded on first use), or none.
     fn planar_binds(
         &self,
@@ -319,13 +324,7 @@ impl Renderer {
                     return Ok(None);
                 };
                 if !cache.contains_key(path) {
-                    let bind = texture::load(
-                        &self.device,
-                        &self.queue,
-                        &self.pipelines.texture_layout,
-                        &self.pipelines.texture_sampler,
-                        path,
-                    )?;
+                    let bind = self.load_texture(path)?;
                     cache.insert(path.clone(), bind);
                 }
                 Ok(cache.get(path).cloned())

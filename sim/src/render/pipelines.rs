@@ -98,52 +98,62 @@ impl Pipelines {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![1 => Float32x2],
         };
-        let main_pipeline = |label, layout: &wgpu::PipelineLayout, vs, fs, buffers: &[_]| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: Some(wgpu::Face::Back),
-                    ..Default::default()
-                },
-                depth_stencil: Some(depth_state()),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[target(COLOUR_FORMAT), target(TRUTH_FORMAT)],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let pipeline = main_pipeline(
+        let both = [target(COLOUR_FORMAT), target(TRUTH_FORMAT)];
+        let scene_pipeline =
+            |label,
+             layout: &wgpu::PipelineLayout,
+             vs,
+             fs,
+             buffers: &[_],
+             targets: &[Option<wgpu::ColorTargetState>]| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(layout),
+                    vertex: wgpu::VertexState {
+                        module: &shader,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        cull_mode: Some(wgpu::Face::Back),
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(depth_state()),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &shader,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let pipeline = scene_pipeline(
             "draw",
             &pipeline_layout,
             "vs_main",
             "fs_main",
             &[Some(vertex_layout.clone())],
+            &both,
         );
-        let planar_pipeline = main_pipeline(
+        let planar_pipeline = scene_pipeline(
             "draw planar-textured",
             &textured_layout,
             "vs_main",
             "fs_planar",
             &[Some(vertex_layout.clone())],
+            &both,
         );
-        let textured_pipeline = main_pipeline(
+        let textured_pipeline = scene_pipeline(
             "draw textured",
             &textured_layout,
             "vs_textured",
             "fs_textured",
             &[Some(vertex_layout.clone()), Some(uv_layout)],
+            &both,
         );
 
         let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -183,30 +193,14 @@ impl Pipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let truth = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("truth"),
-            layout: Some(&truth_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: Some(wgpu::Face::Back),
-                ..Default::default()
-            },
-            depth_stencil: Some(depth_state()),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_truth"),
-                compilation_options: Default::default(),
-                targets: &[target(TRUTH_FORMAT)],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let truth = scene_pipeline(
+            "truth",
+            &truth_layout,
+            "vs_main",
+            "fs_truth",
+            &[Some(vertex_layout.clone())],
+            &[target(TRUTH_FORMAT)],
+        );
         let shadow_sampler = ShadowMap::sampler(device);
         let texture_sampler = texture::sampler(device);
         Self {
