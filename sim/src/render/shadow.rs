@@ -78,27 +78,12 @@ impl ShadowMap {
 
     /// Group 1's layout: a depth texture and a comparison sampler, read by the fragment shader.
     pub fn layout(dev: &wgpu::Device) -> wgpu::BindGroupLayout {
-        dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow map"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-            ],
-        })
+        super::texture::texture_and_sampler_layout(
+            dev,
+            "shadow map",
+            wgpu::TextureSampleType::Depth,
+            wgpu::SamplerBindingType::Comparison,
+        )
     }
 
     /// The comparison sampler: one depth test per lookup (bilinear filtering, four tests,

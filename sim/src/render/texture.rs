@@ -14,14 +14,30 @@ pub const MAX_TEXTURE_SIDE: u32 = 512;
 
 /// Group 2's layout: a colour texture and its filtering sampler, read by the fragment shader.
 pub fn layout(dev: &wgpu::Device) -> wgpu::BindGroupLayout {
+    texture_and_sampler_layout(
+        dev,
+        "surface texture",
+        wgpu::TextureSampleType::Float { filterable: true },
+        wgpu::SamplerBindingType::Filtering,
+    )
+}
+
+/// A bind group layout of a 2D texture (binding 0) and its sampler (binding 1), both read by
+/// fragment shaders.
+pub fn texture_and_sampler_layout(
+    dev: &wgpu::Device,
+    label: &str,
+    sample_type: wgpu::TextureSampleType,
+    sampler: wgpu::SamplerBindingType,
+) -> wgpu::BindGroupLayout {
     dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("surface texture"),
+        label: Some(label),
         entries: &[
             wgpu::BindGroupLayoutEntry {
                 binding: 0,
                 visibility: wgpu::ShaderStages::FRAGMENT,
                 ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    sample_type,
                     view_dimension: wgpu::TextureViewDimension::D2,
                     multisampled: false,
                 },
@@ -30,7 +46,7 @@ pub fn layout(dev: &wgpu::Device) -> wgpu::BindGroupLayout {
             wgpu::BindGroupLayoutEntry {
                 binding: 1,
                 visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                ty: wgpu::BindingType::Sampler(sampler),
                 count: None,
             },
         ],
