@@ -28,6 +28,9 @@ objects:
   - id: spoon
     name: the blue spoon
     mass: 0.02
+    # Rocking losses Rapier lacks (the curved bowl on a rigid stand-in for cloth rocked for
+    # seconds at the default 0.3 and never came to rest on the towel).
+    angular_damping: 1.0
     shape: { mesh: { path: simpler_bridge/models/bridge_spoon_generated_modified/collision.obj } }
     look:
       colour: [0.20, 0.35, 0.80]
