@@ -412,8 +412,11 @@ fn chains(dir: &Path) -> Vec<String> {
 fn batched_in_process_steps_give_the_same_results_as_unbatched() {
     let ckpt = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot");
     let run = |name: &str, batch: usize| {
+        // A long wait: the two trials' steps always meet (they run 20 steps each, at once),
+        // however loaded the machine.
         let settings = ModelSettings {
             batch,
+            batch_wait: Some(std::time::Duration::from_secs(5)),
             ..Default::default()
         };
         let spec = PolicySpec::with_model("ecot", Some(&ckpt), &[], 30.0, &settings).unwrap();

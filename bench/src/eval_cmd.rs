@@ -50,6 +50,9 @@ pub struct EvalArgs {
     /// set it to --jobs). Results do not depend on it on the CPU.
     #[arg(long, default_value_t = 1)]
     pub batch: usize,
+    /// With --batch: milliseconds a step waits for other trials' steps (default 20).
+    #[arg(long)]
+    pub batch_wait_ms: Option<u64>,
     /// openpi servers: actions played from each returned chunk before asking again (default:
     /// the whole chunk).
     #[arg(long)]
@@ -118,6 +121,7 @@ impl Default for EvalArgs {
             freeze_every: None,
             max_new_tokens: None,
             batch: 1,
+            batch_wait_ms: None,
             replan_every: None,
             urls: Vec::new(),
             timeout: 30.0,
@@ -178,6 +182,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         },
         replan_every: args.replan_every,
         batch: args.batch,
+        batch_wait: args.batch_wait_ms.map(std::time::Duration::from_millis),
     };
     let spec = PolicySpec::with_model(
         &args.policy,

@@ -26,6 +26,8 @@ pub struct ModelSettings {
     pub replan_every: Option<usize>,
     /// In-process models: the most trials whose steps run as one batch (0 or 1: no batching).
     pub batch: usize,
+    /// How long a step waits for other trials' steps to batch with (None: the default, 20 ms).
+    pub batch_wait: Option<std::time::Duration>,
 }
 
 /// The candle device a `--device` value names.
@@ -160,8 +162,10 @@ impl PolicySpec {
                 // Check the options (the unnorm key) once, here, rather than in every trial.
                 VlaPolicy::new(loaded.clone(), preset, model.vla.clone(), hash.clone())
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
-                let batcher = (model.batch > 1)
-                    .then(|| Arc::new(Batcher::new(loaded.clone(), model.batch, DEFAULT_WAIT)));
+                let batcher = (model.batch > 1).then(|| {
+                    let wait = model.batch_wait.unwrap_or(DEFAULT_WAIT);
+                    Arc::new(Batcher::new(loaded.clone(), model.batch, wait))
+                });
                 spec.vla = Some(InProcess {
                     model: loaded,
                     batcher,
