@@ -113,6 +113,10 @@ const MAX_SLIDE_WIDTH: f64 = 0.045;
 const ON_TOY: f64 = 0.012;
 /// Control steps allowed per waypoint before the plan gives up on it.
 const WAYPOINT_BUDGET: usize = 40;
+/// Steps an arm that has stopped near its waypoint (within [`STALL_REACH`]) but not turned
+/// to it may stay still before the plan moves on as it would at [`WAYPOINT_BUDGET`]: at the
+/// edge of the workspace a top-down turn is out of reach, and waiting does not bring it.
+const STUCK_STEPS: usize = 10;
 
 /// The stages of a pick and place, in order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -400,9 +404,13 @@ impl PickPlace {
                         Stage::Lower => false,
                         _ => true,
                     };
+                let stuck = self.still_steps >= STUCK_STEPS
+                    && dp.norm() < STALL_REACH
+                    && !matches!(self.stage, Stage::Descend | Stage::Lower);
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
                     || stalled
                     || settled
+                    || stuck
                     || self.steps_in_stage > WAYPOINT_BUDGET
                 {
                     self.advance();
