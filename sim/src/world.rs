@@ -268,7 +268,7 @@ impl World {
 
     /// Measured end-effector (`ee_gripper_link`) pose in the robot base frame.
     pub fn ee_pose(&self) -> Isometry3<f64> {
-        self.robot.base_pose.inverse() * self.robot.ee_world_pose(&self.physics.bodies)
+        self.robot.base_pose.inverse() * self.ee_world_pose()
     }
 
     /// Measured joint positions: six arm joints, then left and right finger.
@@ -427,10 +427,7 @@ impl World {
 
     /// World position of the end-effector point (`ee_gripper_link`).
     pub fn ee_world_position(&self) -> Vector3<f64> {
-        self.robot
-            .ee_world_pose(&self.physics.bodies)
-            .translation
-            .vector
+        self.ee_world_pose().translation.vector
     }
 
     /// Poses of every body, in insertion order: the world's full state for determinism checks.

@@ -394,23 +394,18 @@ impl PickPlace {
                 // At the edge of the workspace the arm stops a little short of a waypoint,
                 // position or turn (its IK clamps): once it has not moved for a while, near
                 // enough is as near as it gets.
-                let settled = self.still_steps >= SETTLE_STEPS
-                    && dp.norm() < STALL_REACH
-                    && ang < SETTLE_ANGLE
+                let turned_enough = self.still_steps >= SETTLE_STEPS && ang < SETTLE_ANGLE;
+                let settled = dp.norm() < STALL_REACH
                     && match self.stage {
                         // Fingers resting over the grasp point, a few millimetres high (on a
                         // floor higher than planned): close there.
-                        Stage::Descend => !aside && dp.z > -BLOCKED_ABOVE,
+                        Stage::Descend => turned_enough && !aside && dp.z > -BLOCKED_ABOVE,
                         Stage::Lower => false,
-                        _ => true,
+                        _ => turned_enough || self.still_steps >= STUCK_STEPS,
                     };
-                let stuck = self.still_steps >= STUCK_STEPS
-                    && dp.norm() < STALL_REACH
-                    && !matches!(self.stage, Stage::Descend | Stage::Lower);
                 if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
                     || stalled
                     || settled
-                    || stuck
                     || self.steps_in_stage > WAYPOINT_BUDGET
                 {
                     self.advance();

@@ -123,12 +123,6 @@ impl Llama {
         }
     }
 
-    /// Embeddings `[1, T, hidden]` of token ids.
-    pub fn embed(&self, ids: &[u32]) -> Result<Tensor> {
-        let ids = Tensor::new(ids, self.cos.device())?.unsqueeze(0)?;
-        Ok(self.embed.forward(&ids)?)
-    }
-
     /// Embeddings `[B, T, hidden]` of `B` id sequences of one length `T`.
     pub fn embed_batch(&self, ids: &[&[u32]]) -> Result<Tensor> {
         let t = ids.first().map_or(0, |s| s.len());
@@ -141,12 +135,6 @@ impl Llama {
         let flat: Vec<u32> = ids.iter().flat_map(|s| s.iter().copied()).collect();
         let ids = Tensor::from_vec(flat, (ids.len(), t), self.cos.device())?;
         Ok(self.embed.forward(&ids)?)
-    }
-
-    /// Runs `[1, T, hidden]` embeddings after the cached positions and returns the logits of
-    /// the last position, `[vocab]` in f32.
-    pub fn forward(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
-        Ok(self.forward_batch(embeds, cache)?.flatten_all()?)
     }
 
     /// Runs `[B, T, hidden]` embeddings (`B` sequences at the same positions) after the cached

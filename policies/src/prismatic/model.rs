@@ -35,6 +35,9 @@ pub struct PrismaticVla {
     dtype: DType,
 }
 
+/// A row of a batch as the model reads it: each backbone's pixels, and the prompt's ids.
+type Row<'a> = (&'a [Tensor], &'a [u32]);
+
 /// One generation of a batch: the backbones' pixels ([`PrismaticVla::pixel_values`]) and
 /// the prompt's ids ([`PrismaticVla::prompt_ids`]).
 #[derive(Clone, Debug)]
@@ -194,41 +197,38 @@ impl PrismaticVla {
 
     /// Runs the image and the prompt; returns the next-token logits `[vocab]` and the cache.
     pub fn prefill(&self, pixels: &[Tensor], ids: &[u32]) -> Result<(Tensor, KvCache)> {
-        let patches = self.projected_patches(pixels)?;
-        let text = self.llm.embed(ids)?;
+        let (logits, cache) = self.prefill_rows(&[(pixels, ids)])?;
+        Ok((logits.flatten_all()?, cache))
+    }
+
+    /// [`PrismaticVla::prefill`] of rows whose prompts are equally long, as one batch: each
+    /// row's image and prompt (BOS, the projected patches, the rest of the prompt); returns
+    /// the next-token logits `[rows, vocab]` and the shared cache.
+    fn prefill_rows(&self, rows: &[Row<'_>]) -> Result<(Tensor, KvCache)> {
+        let pixels = (0..self.backbones.len())
+            .map(|b| {
+                let each: Vec<&Tensor> = rows.iter().map(|r| &r.0[b]).collect();
+                Ok(Tensor::cat(&each, 0)?)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let patches = self.projected_patches(&pixels)?;
+        let ids: Vec<&[u32]> = rows.iter().map(|r| r.1).collect();
+        let text = self.llm.embed_batch(&ids)?;
         let rest = text.dim(1)? - 1;
         let embeds = Tensor::cat(
             &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, rest)?],
             1,
         )?;
         let mut cache = self.llm.cache();
-        let logits = self.llm.forward(&embeds, &mut cache)?;
+        let logits = self.llm.forward_batch(&embeds, &mut cache)?;
         Ok((logits, cache))
     }
 
     /// Greedy decoding of up to `max_new` tokens after the prompt, stopping at EOS.
     pub fn generate(&self, pixels: &[Tensor], ids: &[u32], max_new: usize) -> Result<Generation> {
-        let eos = self.llm.config.eos_token_id;
-        let t0 = Instant::now();
-        let (mut logits, mut cache) = self.prefill(pixels, ids)?;
-        let prefill_s = t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let mut tokens = Vec::new();
-        while tokens.len() < max_new {
-            let next = logits.argmax(0)?.to_scalar::<u32>()?;
-            tokens.push(next);
-            if next == eos || tokens.len() == max_new {
-                break;
-            }
-            logits = self.llm.forward(&self.llm.embed(&[next])?, &mut cache)?;
-        }
-        Ok(Generation {
-            prompt_ids: ids.to_vec(),
-            tokens,
-            prefill_s,
-            decode_s: t1.elapsed().as_secs_f64(),
-            batch: 1,
-        })
+        self.generate_rows(&[(pixels, ids)], max_new)?
+            .pop()
+            .ok_or_else(|| ModelError::Batch("a request got no generation".into()))
     }
 
     /// Greedy generations of several requests at once, each up to `max_new` tokens. Requests
@@ -247,16 +247,13 @@ impl PrismaticVla {
         lengths.sort_unstable();
         lengths.dedup();
         for len in lengths {
-            let rows: Vec<usize> = (0..requests.len())
-                .filter(|&k| requests[k].ids.len() == len)
-                .collect();
-            let group: Vec<&GenerationRequest> = rows.iter().map(|&k| &requests[k]).collect();
-            let generations = if let [one] = group.as_slice() {
-                vec![self.generate(&one.pixels, &one.ids, max_new)?]
-            } else {
-                self.generate_equal(&group, max_new)?
-            };
-            for (k, g) in rows.into_iter().zip(generations) {
+            let (indices, rows): (Vec<usize>, Vec<Row<'_>>) = requests
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.ids.len() == len)
+                .map(|(k, r)| (k, (r.pixels.as_slice(), r.ids.as_slice())))
+                .unzip();
+            for (k, g) in indices.into_iter().zip(self.generate_rows(&rows, max_new)?) {
                 out[k] = Some(g);
             }
         }
@@ -265,34 +262,15 @@ impl PrismaticVla {
             .collect()
     }
 
-    /// One batch of requests with prompts of one length.
-    fn generate_equal(
-        &self,
-        group: &[&GenerationRequest],
-        max_new: usize,
-    ) -> Result<Vec<Generation>> {
+    /// Greedy decoding of rows with prompts of one length, as one batch.
+    fn generate_rows(&self, rows: &[Row<'_>], max_new: usize) -> Result<Vec<Generation>> {
         let eos = self.llm.config.eos_token_id;
         let t0 = Instant::now();
-        let pixels = (0..self.backbones.len())
-            .map(|b| {
-                let each: Vec<&Tensor> = group.iter().map(|r| &r.pixels[b]).collect();
-                Ok(Tensor::cat(&each, 0)?)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let patches = self.projected_patches(&pixels)?;
-        let ids: Vec<&[u32]> = group.iter().map(|r| r.ids.as_slice()).collect();
-        let text = self.llm.embed_batch(&ids)?;
-        let rest = text.dim(1)? - 1;
-        let embeds = Tensor::cat(
-            &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, rest)?],
-            1,
-        )?;
-        let mut cache = self.llm.cache();
-        let mut logits = self.llm.forward_batch(&embeds, &mut cache)?;
+        let (mut logits, mut cache) = self.prefill_rows(rows)?;
         let prefill_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
-        let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); group.len()];
-        let mut done = vec![max_new == 0; group.len()];
+        let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); rows.len()];
+        let mut done = vec![max_new == 0; rows.len()];
         while done.iter().any(|d| !d) {
             let next = logits.argmax(1)?.to_vec1::<u32>()?;
             for (k, &t) in next.iter().enumerate() {
@@ -311,15 +289,15 @@ impl PrismaticVla {
                 .forward_batch(&self.llm.embed_batch(&feed)?, &mut cache)?;
         }
         let decode_s = t1.elapsed().as_secs_f64();
-        Ok(group
+        Ok(rows
             .iter()
             .zip(tokens)
-            .map(|(r, tokens)| Generation {
-                prompt_ids: r.ids.clone(),
+            .map(|((_, ids), tokens)| Generation {
+                prompt_ids: ids.to_vec(),
                 tokens,
                 prefill_s,
                 decode_s,
-                batch: group.len(),
+                batch: rows.len(),
             })
             .collect())
     }
