@@ -9,7 +9,7 @@ defaults:
   max_steps: 60
 tasks:
   - id: put_bottle_on_plate
-    version: 2
+    version: 3
     instruction: put the bottle on the plate
     objects:
       bottle: { id: bottle, role: source, at: sink_front }
@@ -18,7 +18,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 4, RAD-A: 7, RAD: 7 } }
 
   - id: put_potato_on_plate
-    version: 2
+    version: 3
     instruction: put the potato on the plate
     objects:
       potato: { id: potato, role: source, at: sink_front }
@@ -27,7 +27,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 6, ECoT-GT: 5, RAD-A: 8, RAD: 7 } }
 
   - id: put_cupcake_on_rack
-    version: 2
+    version: 3
     instruction: put the cupcake on the rack
     objects:
       cupcake: { id: cupcake, role: source, at: sink_front }
@@ -36,7 +36,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 6, ECoT-GT: 7, RAD-A: 7, RAD: 6 } }
 
   - id: put_salt_on_pizza
-    version: 2
+    version: 3
     split: unseen
     instruction: put the salt on the pizza
     objects:
@@ -46,7 +46,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 2 } }
 
   - id: put_sushi_on_rack
-    version: 2
+    version: 3
     split: unseen
     instruction: put the sushi on the rack
     objects:
@@ -56,7 +56,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 3 } }
 
   - id: put_green_bottle_on_plate
-    version: 2
+    version: 3
     split: unseen
     instruction: put the green bottle on the plate
     objects:
@@ -66,7 +66,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 2 } }
 
   - id: put_vegetables_in_sink
-    version: 2
+    version: 3
     split: unseen
     instruction: put the vegetables in the sink
     max_steps: 120
@@ -86,7 +86,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 4 } }
 
   - id: put_eggplant_in_sink
-    version: 2
+    version: 3
     split: unseen
     instruction: put the eggplant in the sink
     max_steps: 120
@@ -95,7 +95,7 @@ tasks:
     scoring: place_in
 
   - id: stack_green_block_on_yellow_block
-    version: 2
+    version: 3
     split: unseen
     instruction: put the green block on the yellow block
     objects:
@@ -104,7 +104,7 @@ tasks:
     scoring: pick_and_place
 
   - id: put_spoon_on_towel
-    version: 2
+    version: 3
     split: unseen
     instruction: put the spoon on the towel
     objects:

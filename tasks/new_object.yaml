@@ -8,7 +8,7 @@ defaults:
   max_steps: 60
 tasks:
   - id: pick_up_cup
-    version: 2
+    version: 3
     split: seen_in_human_data
     instruction: pick up the cup
     objects:
@@ -17,7 +17,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 3, RAD-A: 5, RAD: 6 } }
 
   - id: pick_up_tape
-    version: 2
+    version: 3
     split: seen_in_human_data
     instruction: pick up the tape
     objects:
@@ -26,7 +26,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 2, ECoT-GT: 3, RAD-A: 5, RAD: 4 } }
 
   - id: pick_up_cup_unseen
-    version: 2
+    version: 3
     instruction: pick up the cup
     objects:
       cup: { id: cup_small, role: source, at: sink_front }
@@ -34,7 +34,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 6 } }
 
   - id: pick_up_bowl
-    version: 2
+    version: 3
     instruction: pick up the bowl
     objects:
       bowl: { id: bowl, role: source, at: sink }
@@ -42,7 +42,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 2, RAD: 4 } }
 
   - id: pick_up_tape_unseen
-    version: 2
+    version: 3
     instruction: pick up the tape
     objects:
       tape: { id: tape, role: source, at: sink }
@@ -50,7 +50,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 1 } }
 
   - id: pick_up_plushie
-    version: 2
+    version: 3
     instruction: pick up the plushie
     objects:
       plushie: { id: plushie, role: source, at: counter_view }
@@ -58,7 +58,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 1, RAD: 4 } }
 
   - id: pick_up_tiger
-    version: 2
+    version: 3
     instruction: pick up the tiger
     objects:
       tiger: { id: tiger, role: source, at: sink_front }
@@ -66,7 +66,7 @@ tasks:
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 3, RAD: 3, ECoT-GT: 3 } }
 
   - id: pick_up_controller
-    version: 2
+    version: 3
     instruction: pick up the controller
     objects:
       controller: { id: controller, role: source, at: counter_view }
@@ -75,7 +75,7 @@ tasks:
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 2, RAD: 3.5, ECoT-GT: 2 } }
 
   - id: put_sushi_on_book
-    version: 2
+    version: 3
     instruction: put the sushi on the book
     objects:
       sushi: { id: sushi, role: source, at: sink_front }
@@ -84,7 +84,7 @@ tasks:
     reference: { source: "RAD paper, Table I (cross-environment)", trials: 10, scores: { ECoT: 4.5, RAD: 6.5, ECoT-GT: 5 } }
 
   - id: pick_up_banana
-    version: 2
+    version: 3
     instruction: pick up the banana
     objects:
       banana: { id: banana, role: source, at: counter_view }

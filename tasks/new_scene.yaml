@@ -1,4 +1,8 @@
-# New-scene generalization: distractors, counter and wall colours, lighting (RAD paper, axis 3).
+# New-scene generalization: clutter, counter and wall textures, colours, lighting and a
+# drifting camera (RAD paper, axis 3). Every trial shows the everyday distractors of all
+# suites (1 to 3) plus two pieces of new-scene clutter (sponge, soda can, mug, milk carton,
+# rubber duck), 3 to 5 in all, in the sink camera's view; the clutter toys and the textures
+# appear in no other suite.
 # References: img/RT-H/ce.png (seen in human data) and img/RT-H/gen.png (unseen).
 suite: new_scene
 defaults:
@@ -7,14 +11,17 @@ defaults:
   max_steps: 60
   scene:
     distractors: [clutter, kitchen, toys]
-    distractor_count: [2, 3]
+    distractor_count: [2, 2]
+    counter_textures: [textures/gravel.png, textures/grass.png]
+    wall_textures: [textures/brick.png]
     counter_colours: [[0.76, 0.60, 0.42], [0.55, 0.55, 0.58], [0.90, 0.90, 0.88], [0.35, 0.25, 0.20]]
     wall_colours: [[0.85, 0.85, 0.82], [0.60, 0.70, 0.80], [0.80, 0.70, 0.55]]
     light_intensity: [0.6, 1.3]
     light_azimuth: [-60, 60]
+    camera_jitter: { position: 0.004, rotation: 1.5 }
 tasks:
   - id: pick_up_milk
-    version: 2
+    version: 3
     split: seen_in_human_data
     instruction: pick up the milk
     objects:
@@ -23,7 +30,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 3, RAD-A: 5, RAD: 5 } }
 
   - id: pick_up_tape_new_scene
-    version: 2
+    version: 3
     split: seen_in_human_data
     instruction: pick up the tape
     objects:
@@ -32,7 +39,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 1, ECoT-GT: 2, RAD-A: 2, RAD: 5 } }
 
   - id: put_potato_next_to_plushie
-    version: 2
+    version: 3
     split: seen_in_human_data
     instruction: put the potato next to the plushie
     objects:
@@ -42,7 +49,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/ce.png", trials: 10, scores: { ECoT: 3, ECoT-GT: 1, RAD-A: 4, RAD: 5 } }
 
   - id: put_carrot_on_plate_new_scene
-    version: 2
+    version: 3
     instruction: put the carrot on the plate
     objects:
       carrot: { id: carrot, role: source, at: sink_front }
@@ -51,7 +58,7 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 4, RAD: 6 } }
 
   - id: put_bottle_on_book
-    version: 2
+    version: 3
     instruction: put the bottle on the book
     objects:
       bottle: { id: bottle, role: source, at: sink_front }
@@ -60,33 +67,55 @@ tasks:
     reference: { source: "RAD paper, img/RT-H/gen.png", trials: 10, scores: { ECoT: 0, RAD: 4 } }
 
   - id: pick_up_cup_in_clutter
-    version: 2
+    version: 3
     instruction: pick up the cup
     objects:
       cup: { id: cup_small, role: source, at: sink_front }
     scoring: pick
-    scene: { distractors: [clutter], distractor_count: [3, 4] }
+    distractors: [1, 2]
+    scene:
+      distractors: [clutter]
+      distractor_count: [3, 3]
+      counter_textures: [textures/gravel.png, textures/grass.png]
+      wall_textures: [textures/brick.png]
+      light_intensity: [0.6, 1.3]
+      light_azimuth: [-60, 60]
+      camera_jitter: { position: 0.004, rotation: 1.5 }
 
   - id: put_potato_on_plate_among_toys
-    version: 2
+    version: 3
     instruction: put the potato on the plate
     objects:
       potato: { id: potato, role: source, at: sink_front }
       plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
-    scene: { distractors: [toys], distractor_count: [2, 3], light_intensity: [0.5, 0.8] }
+    scene:
+      distractors: [toys]
+      distractor_count: [2, 2]
+      counter_textures: [textures/gravel.png, textures/grass.png]
+      wall_textures: [textures/brick.png]
+      light_intensity: [0.5, 0.8]
+      light_azimuth: [-60, 60]
+      camera_jitter: { position: 0.004, rotation: 1.5 }
 
   - id: put_salt_on_plate_in_kitchen
-    version: 2
+    version: 3
     instruction: put the salt on the plate
     objects:
       salt: { id: salt, role: source, at: sink_front }
       plate: { id: plate, role: target, at: sink }
     scoring: pick_and_place
-    scene: { distractors: [kitchen], distractor_count: [2, 3] }
+    scene:
+      distractors: [kitchen]
+      distractor_count: [2, 2]
+      counter_textures: [textures/gravel.png, textures/grass.png]
+      wall_textures: [textures/brick.png]
+      light_intensity: [0.6, 1.3]
+      light_azimuth: [-60, 60]
+      camera_jitter: { position: 0.004, rotation: 1.5 }
 
   - id: put_eggplant_in_sink_new_scene
-    version: 2
+    version: 3
     instruction: put the eggplant in the sink
     max_steps: 120
     objects:
@@ -94,9 +123,17 @@ tasks:
     scoring: place_in
 
   - id: pick_up_green_block_dim_light
-    version: 2
+    version: 3
     instruction: pick up the green block
     objects:
       block: { id: green_cube, role: source, at: sink_front }
     scoring: pick
-    scene: { light_intensity: [0.3, 0.5], counter_colours: [[0.30, 0.30, 0.32]] }
+    scene:
+      distractors: [clutter, kitchen, toys]
+      distractor_count: [2, 2]
+      counter_textures: [textures/gravel.png]
+      wall_textures: [textures/brick.png]
+      counter_colours: [[0.30, 0.30, 0.32]]
+      light_intensity: [0.3, 0.5]
+      light_azimuth: [-60, 60]
+      camera_jitter: { position: 0.004, rotation: 1.5 }

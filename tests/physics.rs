@@ -174,3 +174,80 @@ fn out_of_reach_targets_are_clamped_and_flagged_not_panicking() {
         "shoulder 5 rad exceeds its limit and must be flagged"
     );
 }
+
+#[test]
+fn a_blocked_arm_once_freed_does_not_lunge() {
+    // The controller sees only the measured pose: an arm held where it is for 12 steps while
+    // 2 cm deltas arrive (24 cm commanded) is a blocked arm. Its target must stay within one
+    // lead of the arm, so that once freed it moves at most that far in a step, where a
+    // target that ran on would throw it 24 cm (the real WidowX env's effort check stops a
+    // pushing arm long before that).
+    use sinkbench_sim::controller::{Controller, MAX_LEAD};
+    use sinkbench_sim::scene::SINK_INIT_QPOS;
+    let q0: [f64; 6] = std::array::from_fn(|i| SINK_INIT_QPOS[i]);
+    let mut c = Controller::new(
+        assets().kinematics.clone(),
+        q0,
+        [0.015, 0.037],
+        true,
+        &SimSettings::default(),
+    );
+    let held = *c.target_pose();
+    let mut bounded = 0;
+    for _ in 0..12 {
+        let info = c
+            .set_action(
+                &Action::EeDelta([0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
+                &held,
+            )
+            .unwrap();
+        assert!(!info.clamped, "24 cm along x stays in reach");
+        bounded += usize::from(info.lead_bounded);
+        let lead = (c.target_pose().translation.vector - held.translation.vector).norm();
+        assert!(
+            lead <= MAX_LEAD + 0.02 + 1e-6,
+            "the target ran {lead:.3} m ahead of a blocked arm"
+        );
+    }
+    assert!(
+        bounded >= 9,
+        "the lead was bounded in {bounded} of 12 steps"
+    );
+    // An arm that follows its target is never drawn back.
+    let mut free = Controller::new(
+        assets().kinematics.clone(),
+        q0,
+        [0.015, 0.037],
+        true,
+        &SimSettings::default(),
+    );
+    for _ in 0..12 {
+        let at = *free.target_pose();
+        let info = free
+            .set_action(&Action::EeDelta([0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), &at)
+            .unwrap();
+        assert!(!info.lead_bounded);
+    }
+}
+
+#[test]
+fn an_arm_pressed_into_the_basin_rises_at_once() {
+    // Pressed down into the sink's floor for 12 steps (60 cm commanded), then lifted: with an
+    // unbounded lead the arm would stay pressed until 60 cm of lift had been commanded back.
+    let mut w = World::build(assets(), &SceneSpec::default(), &SimSettings::default()).unwrap();
+    for _ in 0..12 {
+        w.step(&Action::EeDelta([0.0, 0.0, -0.05, 0.0, 0.0, 0.0, 1.0]))
+            .unwrap();
+    }
+    let low = w.ee_pose().translation.z;
+    for _ in 0..3 {
+        w.step(&Action::EeDelta([0.0, 0.0, 0.03, 0.0, 0.0, 0.0, 1.0]))
+            .unwrap();
+    }
+    // The first lift spends the 5 cm lead; the next two raise the arm.
+    let risen = w.ee_pose().translation.z - low;
+    assert!(
+        risen > 0.02,
+        "three 3 cm lifts after the press raised the arm {risen:.3} m"
+    );
+}

@@ -143,3 +143,80 @@ fn polygon_placements_stay_inside_their_polygon() {
 }
 snapshot_error!(clockwise_polygon_is_rejected, "bad_polygon.yaml");
 snapshot_error!(unknown_camera_lists_the_cameras, "bad_camera.yaml");
+
+snapshot_error!(
+    texture_outside_assets_is_refused,
+    "bad_texture_outside.yaml"
+);
+snapshot_error!(missing_texture_fails_at_load, "bad_texture_missing.yaml");
+snapshot_error!(
+    texture_that_is_no_image_fails_at_load,
+    "bad_texture_not_image.yaml"
+);
+snapshot_error!(duplicate_id_in_one_file_names_both, "bad_duplicate_id.yaml");
+snapshot_error!(nan_colour_is_located, "bad_nan_colour.yaml");
+snapshot_error!(infinite_light_is_located, "bad_light_range.yaml");
+snapshot_error!(nan_lift_height_is_located, "bad_lift_height.yaml");
+snapshot_error!(
+    distractor_the_instruction_names,
+    "bad_distractor_named.yaml"
+);
+snapshot_error!(backwards_distractor_count, "bad_distractor_count.yaml");
+snapshot_error!(misspelt_distractor_keyword, "bad_distractor_keyword.yaml");
+snapshot_error!(camera_jitter_out_of_range, "bad_camera_jitter.yaml");
+
+#[test]
+fn ids_are_unique_across_loaded_suites() {
+    // One folder of two files, and the same two files named one by one: both places named.
+    let dir = fixture("dup_across");
+    let paths = [
+        vec![dir.clone()],
+        vec![dir.join("a.yaml"), dir.join("b.yaml")],
+    ];
+    for p in paths {
+        let e = sinkbench_tasks::load_task_sets(&p, assets()).unwrap_err();
+        match &e {
+            TaskError::Invalid {
+                at,
+                task,
+                field,
+                message,
+                ..
+            } => {
+                assert_eq!(task, "shared_id");
+                assert_eq!(field, "id");
+                assert!(at.path.ends_with("b.yaml"), "{e}");
+                assert_eq!(at.line, Some(11), "{e}");
+                assert!(message.contains("a.yaml:4"), "{e}");
+            }
+            other => panic!("expected an Invalid error, got {other:?}"),
+        }
+    }
+    // A file named twice is one suite, not a clash.
+    let a = dir.join("a.yaml");
+    let tasks = sinkbench_tasks::load_task_sets(&[a.clone(), a], assets()).unwrap();
+    assert_eq!(tasks.len(), 1);
+}
+
+#[test]
+fn a_symlink_out_of_assets_is_refused() {
+    // A link inside assets/ that points outside it is refused like a `..` path.
+    let dir = std::env::temp_dir().join(format!("sinkbench-symlink-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let assets_dir = dir.join("assets");
+    std::fs::create_dir_all(assets_dir.join("textures")).unwrap();
+    let outside = dir.join("secret.png");
+    image::RgbImage::new(2, 2).save(&outside).unwrap();
+    std::os::unix::fs::symlink(&outside, assets_dir.join("textures/link.png")).unwrap();
+    let e = sinkbench_sim::asset_path::resolve_image(&assets_dir, "textures/link.png").unwrap_err();
+    assert!(
+        matches!(e, sinkbench_sim::asset_path::AssetPathError::Outside { .. }),
+        "{e}"
+    );
+    // The same image inside the folder is fine.
+    image::RgbImage::new(2, 2)
+        .save(assets_dir.join("textures/real.png"))
+        .unwrap();
+    assert!(sinkbench_sim::asset_path::resolve_image(&assets_dir, "textures/real.png").is_ok());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

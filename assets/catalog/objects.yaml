@@ -259,3 +259,31 @@ objects:
     look: { colour: [0.98, 0.88, 0.20] }
     grasp: { point: [0.0, 0.0, 0.0], width: 0.034 }
     source: "toy banana, 160 mm long, 34 mm thick"
+  # New-scene clutter: toys that appear in no task's robot or human data and in no other
+  # suite, so that a new scene's clutter is new (tasks/src/regions.rs, DISTRACTOR_SETS).
+  - id: sponge
+    name: the sponge
+    mass: 0.01
+    friction: 0.9
+    shape: { box: { size: [0.08, 0.05, 0.025] } }
+    look: { colour: [0.95, 0.85, 0.20] }
+    grasp: { point: [0.0, 0.0, 0.0], width: 0.05 }
+    source: "kitchen sponge, 80 x 50 x 25 mm; a new-scene distractor"
+  - id: soda_can
+    name: the soda can
+    mass: 0.03
+    shape: { cylinder: { radius: 0.02, height: 0.08 } }
+    look: { colour: [0.80, 0.10, 0.12] }
+    grasp: { point: [0.0, 0.0, 0.04], width: 0.04 }
+    source: "toy soda can, 40 mm across, 80 mm tall; a new-scene distractor"
+  - id: duck
+    name: the rubber duck
+    mass: 0.02
+    shape:
+      compound:
+        parts:
+          - { shape: { ellipsoid: { radii: [0.035, 0.025, 0.02] } }, offset: [0.0, 0.0, 0.02] }
+          - { shape: { sphere: { radius: 0.016 } }, offset: [0.022, 0.0, 0.045] }
+    look: { colour: [0.98, 0.80, 0.05] }
+    grasp: { point: [0.0, 0.0, 0.02], width: 0.05 }
+    source: "rubber duck, 70 x 50 x 60 mm; a new-scene distractor"

@@ -3,14 +3,17 @@
 //! Where it sits in the data flow: it loads task suites, builds a world per trial, renders it
 //! into plain observations for a policy ([`observe`]), applies the policy's actions, scores the
 //! trial ([`trial`]), runs trials in parallel and writes results ([`runner`], [`results`]),
-//! and compares runs ([`compare`], [`stats`]). It is the only crate that writes files.
+//! and compares runs ([`compare`], [`stats`]). The authoring commands ([`tasks_cmd`],
+//! [`render_cmd`]) draw tasks for their authors. It is the only crate that writes files.
 
 pub mod compare;
 pub mod drive;
 pub mod observe;
 pub mod plan;
 pub mod policy_spec;
+pub mod render_cmd;
 pub mod results;
 pub mod runner;
 pub mod stats;
+pub mod tasks_cmd;
 pub mod trial;

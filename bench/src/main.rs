@@ -6,9 +6,9 @@ use clap::{Parser, Subcommand};
 
 mod demo;
 mod eval_cmd;
-mod render_cmd;
-mod tasks_cmd;
 mod vla_cmd;
+
+use sinkbench_bench::{render_cmd, tasks_cmd};
 
 #[derive(Parser)]
 #[command(

@@ -15,8 +15,12 @@ use sinkbench_tasks::{load_tasks, sample_episode};
 /// Options of `sinkbench render`.
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
-    /// Task id (from the suites under tasks/).
+    /// Task id (from the suites under tasks/, or from `--suite`).
     pub task: String,
+    /// A suite file or folder to find the task in, such as the one you are writing
+    /// (default: the shipped suites under tasks/).
+    #[arg(long)]
+    pub suite: Option<PathBuf>,
     /// Run seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -42,11 +46,17 @@ pub struct RenderArgs {
 /// Renders the first frame of a sampled episode.
 pub fn run(args: &RenderArgs) -> Result<()> {
     let assets = SimAssets::load_default()?;
-    let tasks = load_tasks(&sinkbench_tasks::default_dir(), &assets)?;
+    let suite = args
+        .suite
+        .clone()
+        .unwrap_or_else(sinkbench_tasks::default_dir);
+    let tasks = load_tasks(&suite, &assets)?;
     let task = tasks.iter().find(|t| t.id == args.task).ok_or_else(|| {
         anyhow!(
-            "unknown task `{}`\nhint: `sinkbench tasks ls` lists them",
-            args.task
+            "no task `{}` in {}\nhint: `sinkbench tasks ls {}` lists them",
+            args.task,
+            suite.display(),
+            suite.display()
         )
     })?;
     let ep = sample_episode(task, &assets, args.seed, args.trial)?;
@@ -61,7 +71,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             ..Default::default()
         },
     )?;
-    let camera = Camera::bridge_sink(world.base_pose());
+    let camera = Camera::bridge_sink(world.base_pose()).jittered(&ep.appearance.camera_offset);
     let mut look = ep.appearance.clone();
     if args.visual_matching {
         look.overlay = Some(Arc::new(Overlay::bridge_sink(&assets.dir)?));
@@ -69,7 +79,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let frame = renderer.render(&assets, &world, &camera, &look)?;
     // The task's extra views, as the policy gets them.
     for extra in &task.cameras {
-        let cam = sinkbench_bench::observe::extra_camera(&world, *extra);
+        let cam = crate::observe::extra_camera(&world, *extra);
         let view = renderer.render_with(&assets, &world, &cam, &ep.appearance, false)?;
         write_frame(
             &view,

@@ -14,7 +14,7 @@ use globset::{Glob, GlobSetBuilder};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use sinkbench_sim::SimAssets;
-use sinkbench_tasks::{load_tasks, Task};
+use sinkbench_tasks::{load_task_sets, Task};
 
 use crate::policy_spec::PolicySpec;
 use crate::results::manifest::Manifest;
@@ -64,14 +64,7 @@ pub struct EvalReport {
 
 /// Loads the suites and keeps the tasks whose id matches one of `globs` (all when empty).
 pub fn select_tasks(suites: &[PathBuf], globs: &[String], assets: &SimAssets) -> Result<Vec<Task>> {
-    let mut tasks: Vec<Task> = Vec::new();
-    for s in suites {
-        for t in load_tasks(s, assets)? {
-            if !tasks.iter().any(|u| u.id == t.id) {
-                tasks.push(t);
-            }
-        }
-    }
+    let mut tasks: Vec<Task> = load_task_sets(suites, assets)?;
     if !globs.is_empty() {
         let mut b = GlobSetBuilder::new();
         for g in globs {

@@ -116,50 +116,81 @@ pub fn run(cmd: &TasksCmd) -> Result<()> {
 /// Side of one contact-sheet tile (pixels).
 const TILE: u32 = 128;
 
-fn preview(suite: &std::path::Path, trials: u32, seed: u64, out: &std::path::Path) -> Result<()> {
-    use sinkbench_sim::render::{Camera, RenderOptions, Renderer};
+/// One tile of a preview: a task's trial as the policy's camera first sees it.
+pub struct PreviewTile {
+    /// Task id.
+    pub task: String,
+    /// Trial index.
+    pub trial: u32,
+    /// The sink camera's frame (colour, depth, segmentation), before resizing.
+    pub frame: sinkbench_sim::render::Frame,
+    /// (segmentation id, instance name) of each object in the scene.
+    pub objects: Vec<(u32, String)>,
+}
+
+/// Renders the first frame of `trials` trials of every task in `suite`, row by row.
+pub fn preview_tiles(suite: &std::path::Path, trials: u32, seed: u64) -> Result<Vec<PreviewTile>> {
+    use sinkbench_sim::render::{Camera, RenderOptions, Renderer, OBJECT_ID0};
     use sinkbench_sim::{SimSettings, World};
     let assets = SimAssets::load_default()?;
     let tasks = load_tasks(suite, &assets)?;
     if tasks.is_empty() {
         bail!("no tasks in {}", suite.display());
     }
+    let mut renderer: Option<Renderer> = None;
+    let mut tiles = Vec::new();
+    for task in &tasks {
+        for trial in 0..trials {
+            let ep = sinkbench_tasks::sample_episode(task, &assets, seed, trial)?;
+            let mut world = World::build(&assets, &ep.scene, &SimSettings::default())?;
+            world.settle(0.4)?;
+            // One renderer for the sheet; each world's toys are uploaded before it is drawn.
+            let r = match renderer.as_mut() {
+                Some(r) => {
+                    r.prepare(&assets, &world)?;
+                    r
+                }
+                None => renderer.insert(Renderer::new(&assets, &world, RenderOptions::default())?),
+            };
+            let camera =
+                Camera::bridge_sink(world.base_pose()).jittered(&ep.appearance.camera_offset);
+            let frame = r.render(&assets, &world, &camera, &ep.appearance)?;
+            let objects = world
+                .objects()
+                .iter()
+                .enumerate()
+                .map(|(k, o)| (OBJECT_ID0 + k as u32, o.name.clone()))
+                .collect();
+            tiles.push(PreviewTile {
+                task: task.id.clone(),
+                trial,
+                frame,
+                objects,
+            });
+        }
+    }
+    Ok(tiles)
+}
+
+fn preview(suite: &std::path::Path, trials: u32, seed: u64, out: &std::path::Path) -> Result<()> {
+    let assets = SimAssets::load_default()?;
+    let tasks = load_tasks(suite, &assets)?;
+    let tiles = preview_tiles(suite, trials, seed)?;
     let mut sheet = image::RgbImage::new(TILE * trials, TILE * tasks.len() as u32);
     let mut legend = String::new();
-    let mut renderer: Option<Renderer> = None;
     for (row, task) in tasks.iter().enumerate() {
         legend.push_str(&format!(
             "row {row}: {} v{} \"{}\"\n",
             task.id, task.version, task.instruction
         ));
-        for trial in 0..trials {
-            let ep = sinkbench_tasks::sample_episode(task, &assets, seed, trial)?;
-            let mut world = World::build(&assets, &ep.scene, &SimSettings::default())?;
-            world.settle(0.4)?;
-            if renderer.is_none() {
-                renderer = Some(Renderer::new(&assets, &world, RenderOptions::default())?);
-            }
-            let r = renderer
-                .as_ref()
-                .ok_or_else(|| anyhow::anyhow!("no renderer"))?;
-            let look = ep.appearance.clone();
-            let frame = r.render(
-                &assets,
-                &world,
-                &Camera::bridge_sink(world.base_pose()),
-                &look,
-            )?;
-            let full = image::RgbImage::from_raw(frame.width, frame.height, frame.rgb)
-                .ok_or_else(|| anyhow::anyhow!("bad frame size"))?;
-            let tile =
-                image::imageops::resize(&full, TILE, TILE, image::imageops::FilterType::Triangle);
-            image::imageops::replace(
-                &mut sheet,
-                &tile,
-                (trial * TILE) as i64,
-                (row as u32 * TILE) as i64,
-            );
-        }
+    }
+    for (i, t) in tiles.into_iter().enumerate() {
+        let (row, col) = (i as u32 / trials, t.trial);
+        let full = image::RgbImage::from_raw(t.frame.width, t.frame.height, t.frame.rgb)
+            .ok_or_else(|| anyhow::anyhow!("bad frame size"))?;
+        let tile =
+            image::imageops::resize(&full, TILE, TILE, image::imageops::FilterType::Triangle);
+        image::imageops::replace(&mut sheet, &tile, (col * TILE) as i64, (row * TILE) as i64);
     }
     sheet.save(out)?;
     std::fs::write(out.with_extension("txt"), &legend)?;

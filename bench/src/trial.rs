@@ -260,7 +260,9 @@ fn trial_loop(
     } else {
         None
     };
-    let camera = Camera::bridge_sink(world.base_pose()).scaled(256, 256);
+    let camera = Camera::bridge_sink(world.base_pose())
+        .jittered(&ep.appearance.camera_offset)
+        .scaled(256, 256);
     let mut look = ep.appearance.clone();
     if let Some(o) = &config.overlay {
         look.overlay = Some(o.clone());

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::asset_path::{resolve_asset, resolve_image};
 use crate::error::{Result, SimError};
 
 /// The whole catalog file.
@@ -233,6 +234,18 @@ impl Catalog {
                 }
                 e => e,
             })?;
+            if let Some(m) = &o.look.mesh {
+                resolve_asset(assets_dir, m).map_err(|e| bad(format!("look.mesh: {e}")))?;
+            }
+            if let Some(t) = &o.look.texture {
+                resolve_image(assets_dir, t).map_err(|e| bad(format!("look.texture: {e}")))?;
+            }
+            if o.look.colour.iter().any(|c| !(0.0..=1.0).contains(c)) {
+                return Err(bad(format!(
+                    "look.colour {:?} must be sRGB values in 0..1",
+                    o.look.colour
+                )));
+            }
             if entries.contains_key(&o.id) {
                 return Err(bad("duplicate id".into()));
             }
@@ -269,17 +282,14 @@ impl Catalog {
 
 fn check_paths(shape: &ShapeSpec, assets_dir: &Path, catalog: &Path) -> Result<()> {
     match shape {
-        ShapeSpec::Mesh { path, .. } => {
-            let full = assets_dir.join(path);
-            if !full.is_file() {
-                return Err(SimError::Mesh {
-                    mesh: full,
-                    referenced_by: catalog.to_path_buf(),
-                    message: "file not found".into(),
-                });
-            }
-            Ok(())
-        }
+        ShapeSpec::Mesh { path, .. } => match resolve_asset(assets_dir, path) {
+            Ok(_) => Ok(()),
+            Err(e) => Err(SimError::Mesh {
+                mesh: assets_dir.join(path),
+                referenced_by: catalog.to_path_buf(),
+                message: e.to_string(),
+            }),
+        },
         ShapeSpec::Compound { parts } => parts
             .iter()
             .try_for_each(|p| check_paths(&p.shape, assets_dir, catalog)),

@@ -1,10 +1,20 @@
 //! The Bridge controller: actions in, joint targets for every physics substep out.
 //!
-//! `set_action` turns an action into a target end-effector pose (deltas accumulate on the
-//! previous target, as SimplerEnv's `ee_target_delta_pose` controller does, so gravity sag does
-//! not drift the arm), solves IK for it, and plans a linear joint-space ramp from the previous
-//! target; `substep_targets` gives the drive targets and feed-forward velocities for substep k.
-//! Unreachable or out-of-limit targets are clamped to what IK reaches and flagged.
+//! `set_action` turns an action into a target end-effector pose, solves IK for it, and plans a
+//! linear joint-space ramp from the previous target; `substep_targets` gives the drive targets
+//! and feed-forward velocities for substep k. Unreachable or out-of-limit targets are clamped
+//! to what IK reaches and flagged.
+//!
+//! Deltas accumulate on the previous target, as BridgeData V2's real WidowX environment does
+//! (widowx_envs' `RobotBaseEnv._next_qpos`: the delta is applied to the previous target
+//! transform, not to the measured pose) and SimplerEnv's `ee_target_delta_pose` controller,
+//! so gravity sag does not drift the arm. The real arm's target still never runs far ahead
+//! of it: its step checks the servos' effort after each move, and an arm pushing against
+//! something trips that check, opens the gripper, goes back to neutral and ends the
+//! trajectory. Here the arm is not sent home; instead the target's lead over the measured pose
+//! is bounded by one action's largest step ([`MAX_LEAD`], [`MAX_LEAD_ROTATION`], the bounds
+//! of the real env's action space), so an arm blocked for many steps and then freed moves at
+//! most that lead plus the new action, instead of lunging through every step it missed.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
@@ -16,6 +26,14 @@ use crate::settings::SimSettings;
 
 /// How far past the closed limit the finger drive aims (m).
 const CLOSE_OVERDRIVE: f64 = 0.005;
+
+/// Largest lead of the target position over the measured end-effector position before a new
+/// delta is applied (m): the real env's largest translation per action, 0.05 m.
+pub const MAX_LEAD: f64 = 0.05;
+
+/// Largest lead of the target orientation over the measured one (rad): the real env's
+/// largest rotation per action, 0.25 rad.
+pub const MAX_LEAD_ROTATION: f64 = 0.25;
 
 /// The Bridge controller of one robot: turns actions into per-substep joint targets; finger
 /// targets come from the URDF limits of `left_finger` (upper = open, lower = closed).
@@ -41,6 +59,32 @@ pub struct ControlInfo {
     pub ik_position_error: f64,
     /// Remaining IK orientation error (rad) of the commanded pose.
     pub ik_rotation_error: f64,
+    /// The target had run further ahead of the arm than [`MAX_LEAD`] (a blocked arm) and was
+    /// drawn back before the delta was applied.
+    pub lead_bounded: bool,
+}
+
+/// `target` drawn back to within [`MAX_LEAD`] and [`MAX_LEAD_ROTATION`] of `measured`, or None
+/// when it is within both already.
+fn bounded_lead(target: &Isometry3<f64>, measured: &Isometry3<f64>) -> Option<Isometry3<f64>> {
+    let lead = target.translation.vector - measured.translation.vector;
+    let turn = target.rotation * measured.rotation.inverse();
+    let (d, a) = (lead.norm(), turn.angle());
+    if d <= MAX_LEAD && a <= MAX_LEAD_ROTATION {
+        return None;
+    }
+    let pos = if d > MAX_LEAD {
+        measured.translation.vector + lead * (MAX_LEAD / d)
+    } else {
+        target.translation.vector
+    };
+    let rot = if a > MAX_LEAD_ROTATION {
+        nalgebra::UnitQuaternion::from_scaled_axis(turn.scaled_axis() * (MAX_LEAD_ROTATION / a))
+            * measured.rotation
+    } else {
+        target.rotation
+    };
+    Some(Isometry3::from_parts(Translation3::from(pos), rot))
 }
 
 impl Controller {
@@ -88,14 +132,23 @@ impl Controller {
         self.gripper_open
     }
 
-    /// Takes one action for the coming control step.
-    pub fn set_action(&mut self, action: &Action) -> Result<ControlInfo> {
+    /// Takes one action for the coming control step; `measured` is the end-effector pose the
+    /// arm is at now (base frame), which bounds how far a delta's target may run ahead.
+    pub fn set_action(
+        &mut self,
+        action: &Action,
+        measured: &Isometry3<f64>,
+    ) -> Result<ControlInfo> {
         action.validate()?;
         self.q_prev = self.q_target;
         self.gripper_open = action.gripper_open();
         let mut info = ControlInfo::default();
         let desired = match action {
             Action::EeDelta(a) => {
+                if let Some(bounded) = bounded_lead(&self.target_pose, measured) {
+                    self.target_pose = bounded;
+                    info.lead_bounded = true;
+                }
                 let rot = euler_to_rotation(a[3], a[4], a[5]) * self.target_pose.rotation;
                 let pos = self.target_pose.translation.vector + Vector3::new(a[0], a[1], a[2]);
                 Some(Isometry3::from_parts(Translation3::from(pos), rot))

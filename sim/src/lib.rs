@@ -7,6 +7,7 @@
 //! finger contacts back from the [`World`]. Rendering (a later module) reads the same state.
 
 pub mod action;
+pub mod asset_path;
 pub mod assets;
 pub mod catalog;
 pub mod controller;

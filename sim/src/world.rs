@@ -185,7 +185,8 @@ impl World {
     /// Applies one action and advances one control period.
     pub fn step(&mut self, action: &Action) -> Result<StepInfo> {
         let t0 = Instant::now();
-        let control = self.controller.set_action(action)?;
+        let measured = self.ee_pose();
+        let control = self.controller.set_action(action, &measured)?;
         let t1 = Instant::now();
         for k in 0..self.settings.substeps() {
             let (q, qd, finger) = self.controller.substep_targets(k);

@@ -32,31 +32,62 @@ use sinkbench_sim::SimAssets;
 /// Loads and resolves every suite file under `path` (a file or a folder); task ids must be
 /// unique across them.
 pub fn load_tasks(path: &Path, assets: &SimAssets) -> Result<Vec<Task>, TaskError> {
-    let mut tasks: Vec<Task> = Vec::new();
-    for file in load::suite_files(path)? {
-        for loaded in load::load_suite(&file)? {
-            let task = resolve::resolve(&loaded, assets)?;
-            if let Some(prev) = tasks.iter().find(|t| t.id == task.id) {
-                if prev.path != task.path || prev.version != task.version {
+    load_task_sets(&[path.to_path_buf()], assets)
+}
+
+/// Loads and resolves the suites under each of `paths` (files or folders), in order. Task ids
+/// must be unique across all of them: a second task with an id already loaded is an error
+/// naming both places (the same task reached twice, through includes or by naming its file
+/// twice, is loaded once).
+pub fn load_task_sets(
+    paths: &[std::path::PathBuf],
+    assets: &SimAssets,
+) -> Result<Vec<Task>, TaskError> {
+    // Each task with where it was written: (canonical file, n-th task of that id in it).
+    let mut tasks: Vec<(Task, std::path::PathBuf, usize, error::Location)> = Vec::new();
+    for path in paths {
+        for file in load::suite_files(path)? {
+            let mut seen_in_file: Vec<(std::path::PathBuf, String)> = Vec::new();
+            for loaded in load::load_suite(&file)? {
+                let canonical = loaded
+                    .path
+                    .canonicalize()
+                    .unwrap_or_else(|_| loaded.path.clone());
+                let nth = seen_in_file
+                    .iter()
+                    .filter(|(p, id)| *p == canonical && *id == loaded.spec.id)
+                    .count();
+                seen_in_file.push((canonical.clone(), loaded.spec.id.clone()));
+                let at = load::locate_nth(
+                    &loaded.text,
+                    &loaded.path,
+                    &format!("id: {}", loaded.spec.id),
+                    nth,
+                );
+                if let Some((_, _, _, prev_at)) = tasks
+                    .iter()
+                    .find(|(t, p, n, _)| t.id == loaded.spec.id && !(*p == canonical && *n == nth))
+                {
                     return Err(TaskError::Invalid {
-                        at: load::locate(
-                            &loaded.text,
-                            &loaded.path,
-                            &[],
-                            &format!("id: {}", task.id),
-                        ),
-                        task: task.id.clone(),
+                        at,
+                        task: loaded.spec.id.clone(),
                         field: "id".into(),
-                        message: format!("the id is also used in {}", prev.path.display()),
-                        hint: Some("task ids are unique across suites".into()),
+                        message: format!("the id is already used at {prev_at}"),
+                        hint: Some("task ids are unique across all loaded suites".into()),
                     });
                 }
-                continue; // the same task reached twice through includes
+                if tasks
+                    .iter()
+                    .any(|(t, p, n, _)| t.id == loaded.spec.id && *p == canonical && *n == nth)
+                {
+                    continue; // the same task reached twice
+                }
+                let task = resolve::resolve(&loaded, assets)?;
+                tasks.push((task, canonical, nth, at));
             }
-            tasks.push(task);
         }
     }
-    Ok(tasks)
+    Ok(tasks.into_iter().map(|(t, ..)| t).collect())
 }
 
 /// The tasks folder of this checkout.

@@ -115,6 +115,7 @@ fn merge_defaults(base: &Defaults, own: &Defaults) -> Defaults {
         min_separation: own.min_separation.or(base.min_separation),
         scene: own.scene.clone().or_else(|| base.scene.clone()),
         cameras: own.cameras.clone().or_else(|| base.cameras.clone()),
+        distractors: own.distractors.clone().or_else(|| base.distractors.clone()),
     }
 }
 
@@ -129,6 +130,9 @@ fn apply_defaults(t: &mut TaskSpec, d: &Defaults) {
     }
     if t.cameras.is_none() {
         t.cameras = d.cameras.clone();
+    }
+    if t.distractors.is_none() {
+        t.distractors = d.distractors.clone();
     }
 }
 
@@ -228,6 +232,25 @@ fn hint_for(message: &str) -> Option<String> {
         return Some("`scoring` is a template name or a map with `stages`".into());
     }
     None
+}
+
+/// The location of the `n`-th (0-based) occurrence of `needle` in a file's text, as a whole
+/// word (`id: pick_up_cup` does not match `id: pick_up_cup_unseen`).
+pub fn locate_nth(text: &str, path: &Path, needle: &str, n: usize) -> Location {
+    let whole = |i: usize| {
+        !text[i + needle.len()..]
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_alphanumeric() || c == '_')
+    };
+    match text.match_indices(needle).filter(|(i, _)| whole(*i)).nth(n) {
+        Some((i, _)) => offset_location(text, path, i),
+        None => Location {
+            path: path.to_path_buf(),
+            line: None,
+            column: None,
+        },
+    }
 }
 
 /// Best-effort location of `needle` inside the task whose id appears in `anchors` order.

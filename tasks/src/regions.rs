@@ -36,13 +36,15 @@ pub fn regions() -> Vec<Region> {
     let [sx, sy, sz] = STOVE_POSITION;
     vec![
         // The visible strip of counter left of the sink: the image's left edge is the line
-        // y = x - 0.02 at counter height (ray-cast from the sink camera).
+        // y = x - 0.02 at counter height (ray-cast from the sink camera). It starts 3.6 cm
+        // from the sink's outer wall (y = -0.074), so that an open finger fits between the
+        // wall and a toy lying along it.
         Region {
             name: "counter_view",
             polygon: vec![
-                [-0.18, -0.21],
-                [-0.06, -0.09],
-                [-0.32, -0.09],
+                [-0.19, -0.21],
+                [-0.09, -0.11],
+                [-0.32, -0.11],
                 [-0.32, -0.21],
             ],
             surface: c,
@@ -56,6 +58,9 @@ pub fn regions() -> Vec<Region> {
             0.06,
             sinkbench_sim::scene::SINK_POSITION[2] + 0.047,
         ),
+        // The counter between the robot's base and the sink, at the bottom of the sink
+        // camera's image: in view, for distractors.
+        rect("counter_front", -0.012, -0.02, 0.03, 0.09, c),
         // The counter behind the sink, at the top of the image, out of reach: for distractors.
         rect("behind_sink", -0.44, -0.05, -0.32, 0.30, c),
         rect("counter_near", -0.02, -0.20, 0.10, -0.10, c),
@@ -94,20 +99,87 @@ pub fn region(name: &str) -> Option<Region> {
 }
 
 /// Built-in distractor sets of the new-scene axis: (name, catalog ids, region they go in).
+/// Their toys appear in no other suite (the test `new_scene_clutter_is_its_own` checks it), so
+/// clutter seen in a new scene is new; they go where the sink camera sees them.
 pub const DISTRACTOR_SETS: &[(&str, &[&str], &str)] = &[
     (
         "clutter",
-        &["cloth", "spoon", "book", "cup_large"],
-        "clutter",
+        &["sponge", "cup_large", "milk", "soda_can"],
+        VIEW_ANY,
     ),
-    ("kitchen", &["pot", "bowl", "spoon", "cup_small"], "clutter"),
     (
-        "toys",
-        &["plushie_large", "tiger", "banana", "green_cube"],
-        "clutter",
+        "kitchen",
+        &["cup_large", "sponge", "soda_can", "duck"],
+        VIEW_ANY,
     ),
-    ("stove_top", &["spoon", "cup_small", "tiger"], "stove"),
+    ("toys", &["duck", "milk", "soda_can", "sponge"], VIEW_ANY),
 ];
+
+/// The pseudo-region of distractors: any of [`VIEW_REGIONS`].
+pub const VIEW_ANY: &str = "in_view";
+
+/// Regions the sink camera sees whole, where distractors go by default: the basin, the front
+/// compartment, and the strips of counter in view in front of and left of the sink.
+pub const VIEW_REGIONS: &[&str] = &["sink", "sink_front", "counter_front", "counter_view"];
+
+/// The everyday toys that stand around in every scene (1 to 3 per trial unless a task says
+/// otherwise): toys of the compositional suite, small enough for the regions in view. None
+/// is a new object of the new-object axis, nor new-scene clutter.
+pub const EVERYDAY_DISTRACTORS: &[&str] = &[
+    "carrot",
+    "potato",
+    "cupcake",
+    "salt",
+    "pizza",
+    "sushi",
+    "green_cube",
+    "yellow_cube",
+    "bottle",
+    "green_bottle",
+    "spoon",
+];
+
+/// Default number of everyday distractors per trial, [min, max].
+pub const DEFAULT_DISTRACTOR_COUNT: [u32; 2] = [1, 3];
+
+/// Words an instruction may use for several toys at once.
+const GROUP_WORDS: &[(&str, &[&str])] = &[
+    ("vegetable", &["carrot", "eggplant", "potato", "corn"]),
+    ("fruit", &["banana"]),
+    (
+        "food",
+        &[
+            "carrot", "eggplant", "potato", "corn", "banana", "pizza", "sushi", "cupcake",
+        ],
+    ),
+];
+
+/// Words of a name that say which of a kind rather than what it is.
+const NOT_NAMING: &[&str] = &["the", "a", "an", "of", "roll", "small", "large", "toy"];
+
+/// Whether an instruction could be read as naming the catalog toy `id` called `name` ("the
+/// small cup"): it uses a word of the toy's name or id (singular or plural, colours
+/// included, so "the green block" rules out the green bottle too), or a word for a group
+/// the toy belongs to ("the vegetables").
+pub fn instruction_names(instruction: &str, id: &str, name: &str) -> bool {
+    let words: Vec<String> = instruction
+        .split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(|w| {
+            let w = w.to_lowercase();
+            w.strip_suffix('s').map(str::to_string).unwrap_or(w)
+        })
+        .collect();
+    let mut own = name
+        .split(|c: char| !c.is_alphanumeric())
+        .chain(id.split('_'))
+        .map(str::to_lowercase)
+        .filter(|w| !w.is_empty() && !NOT_NAMING.contains(&w.as_str()));
+    own.any(|w| words.contains(&w))
+        || GROUP_WORDS
+            .iter()
+            .any(|(g, ids)| ids.contains(&id) && words.iter().any(|w| w == g))
+}
 
 impl Region {
     /// Whether a point is inside the polygon.

@@ -8,7 +8,10 @@ use sinkbench_sim::SimAssets;
 
 use crate::error::{did_you_mean, TaskError};
 use crate::load::{locate, LoadedTask};
-use crate::regions::{region, regions, DISTRACTOR_SETS};
+use crate::regions::{
+    instruction_names, region, regions, DEFAULT_DISTRACTOR_COUNT, DISTRACTOR_SETS,
+    EVERYDAY_DISTRACTORS, VIEW_ANY, VIEW_REGIONS,
+};
 use crate::spec::*;
 
 /// Where an object starts, resolved.
@@ -81,10 +84,26 @@ pub struct Task {
     pub variation: SceneVariation,
     /// Views after the sink camera's.
     pub cameras: Vec<ExtraCamera>,
+    /// Everyday toys drawn into the view per trial.
+    pub distractors: Distractors,
     /// Literature results.
     pub reference: Option<Reference>,
     /// The file it came from.
     pub path: PathBuf,
+}
+
+/// Most distractors of one kind a task may ask for.
+pub const MAX_DISTRACTORS: u32 = 6;
+
+/// A task's distractors, resolved: how many per trial, from which toys, into which regions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Distractors {
+    /// How many per trial, [min, max]; [0, 0] for none.
+    pub count: [u32; 2],
+    /// Catalog ids to draw from, none of which the instruction could name.
+    pub pool: Vec<String>,
+    /// Regions they go in.
+    pub regions: Vec<String>,
 }
 
 /// Builds an Invalid error from (field, text to locate, message, hint).
@@ -423,39 +442,92 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
         ("scene.wall_textures", &variation.wall_textures),
     ] {
         for f in files {
-            if !assets.dir.join(f).is_file() {
+            if let Err(e) = sinkbench_sim::asset_path::resolve_image(&assets.dir, f) {
                 return Err(bad(
                     field,
                     f,
-                    format!("no image `{f}` under {}", assets.dir.display()),
-                    Some("texture paths are relative to the assets folder, e.g. simpler_bridge/models/table_cloth_generated_shorter/Image_0.001.jpg".into()),
+                    e.to_string(),
+                    Some("texture paths are relative to the assets folder and stay inside it, e.g. textures/gravel.png".into()),
                 ));
             }
         }
     }
     if let Some([a, b]) = variation.distractor_count {
-        if a > b {
+        if a > b || b > MAX_DISTRACTORS {
             return Err(bad(
                 "scene.distractor_count",
                 "distractor_count",
-                format!("[{a}, {b}] is empty"),
+                format!("[{a}, {b}] is empty or above {MAX_DISTRACTORS}"),
                 None,
             ));
         }
     }
-    for (field, range) in [
-        ("scene.light_intensity", variation.light_intensity),
-        ("scene.light_azimuth", variation.light_azimuth),
+    for (field, list) in [
+        ("scene.counter_colours", &variation.counter_colours),
+        ("scene.wall_colours", &variation.wall_colours),
+    ] {
+        if let Some(c) = list
+            .iter()
+            .find(|c| c.iter().any(|v| !(0.0..=1.0).contains(v)))
+        {
+            return Err(bad(
+                field,
+                field.trim_start_matches("scene."),
+                format!("[{}, {}, {}] is not an sRGB colour", c[0], c[1], c[2]),
+                Some("each channel is a finite number from 0 to 1".into()),
+            ));
+        }
+    }
+    for (field, range, limits) in [
+        (
+            "scene.light_intensity",
+            variation.light_intensity,
+            [0.0, 4.0],
+        ),
+        (
+            "scene.light_azimuth",
+            variation.light_azimuth,
+            [-360.0, 360.0],
+        ),
     ] {
         if let Some([a, b]) = range {
-            if a > b || !a.is_finite() || !b.is_finite() {
+            let inside = |v: f64| (limits[0]..=limits[1]).contains(&v);
+            if !(a <= b && inside(a) && inside(b)) {
                 return Err(bad(
                     field,
                     field.trim_start_matches("scene."),
-                    format!("[{a}, {b}] is empty"),
-                    None,
+                    format!("[{a}, {b}] is empty or leaves {}..{}", limits[0], limits[1]),
+                    Some("give [min, max] with min <= max, finite numbers".into()),
                 ));
             }
+        }
+    }
+    if let Some(j) = variation.camera_jitter {
+        if !((0.0..=0.02).contains(&j.position) && (0.0..=5.0).contains(&j.rotation)) {
+            return Err(bad(
+                "scene.camera_jitter",
+                "camera_jitter",
+                format!(
+                    "position {} m, rotation {} degrees: allowed up to 0.02 m and 5 degrees",
+                    j.position, j.rotation
+                ),
+                Some("real set-ups drift a few millimetres and a degree or two".into()),
+            ));
+        }
+    }
+    let distractors = resolve_distractors(s, &objects, assets, &bad)?;
+    if let Some(r) = &s.reference {
+        if let Some((who, v)) = r
+            .scores
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && **v >= 0.0 && **v <= r.trials as f64))
+        {
+            return Err(bad(
+                &format!("reference.scores.{who}"),
+                who,
+                format!("{v} is not a score out of {} trials", r.trials),
+                None,
+            ));
         }
     }
 
@@ -474,8 +546,128 @@ pub fn resolve(t: &LoadedTask, assets: &SimAssets) -> Result<Task, TaskError> {
         min_separation,
         variation,
         cameras: s.cameras.clone().unwrap_or_default(),
+        distractors,
         reference: s.reference.clone(),
         path: t.path.clone(),
+    })
+}
+
+/// Resolves a task's `distractors:` (or the default) into counts, a pool and regions.
+fn resolve_distractors(
+    s: &TaskSpec,
+    objects: &[TaskObject],
+    assets: &SimAssets,
+    bad: Complain<'_>,
+) -> Result<Distractors, TaskError> {
+    let field = "distractors";
+    let named = |id: &str| {
+        objects.iter().any(|o| o.id == id)
+            || assets
+                .catalog
+                .get(id)
+                .is_ok_and(|e| instruction_names(&s.instruction, id, &e.name))
+    };
+    let everyday = || -> Vec<String> {
+        EVERYDAY_DISTRACTORS
+            .iter()
+            .filter(|id| !named(id))
+            .map(|id| id.to_string())
+            .collect()
+    };
+    let view = || {
+        VIEW_REGIONS
+            .iter()
+            .map(|r| r.to_string())
+            .collect::<Vec<_>>()
+    };
+    let check_count = |[a, b]: [u32; 2]| {
+        if a > b || b > MAX_DISTRACTORS {
+            Err(bad(
+                field,
+                field,
+                format!("[{a}, {b}] is empty or above {MAX_DISTRACTORS}"),
+                Some("give a count, [min, max] with min <= max, or `none`".into()),
+            ))
+        } else {
+            Ok([a, b])
+        }
+    };
+    let (count, pool, regions) = match &s.distractors {
+        None => (DEFAULT_DISTRACTOR_COUNT, everyday(), view()),
+        Some(DistractorSpec::Keyword(k)) if k == "none" => ([0, 0], Vec::new(), Vec::new()),
+        Some(DistractorSpec::Keyword(k)) if k == "default" => {
+            (DEFAULT_DISTRACTOR_COUNT, everyday(), view())
+        }
+        Some(DistractorSpec::Keyword(k)) => {
+            return Err(bad(
+                field,
+                k,
+                format!("unknown value `{k}`"),
+                did_you_mean(k, ["none", "default"]).or_else(|| {
+                    Some("give `none`, `default`, a count, [min, max] or a set".into())
+                }),
+            ))
+        }
+        Some(DistractorSpec::Count(n)) => (check_count([*n, *n])?, everyday(), view()),
+        Some(DistractorSpec::Range(r)) => (check_count(*r)?, everyday(), view()),
+        Some(DistractorSpec::Set(set)) => {
+            let count = check_count(set.count.unwrap_or(DEFAULT_DISTRACTOR_COUNT))?;
+            for id in &set.objects {
+                let Ok(entry) = assets.catalog.get(id) else {
+                    return Err(bad(
+                        "distractors.objects",
+                        id,
+                        format!("unknown object `{id}`"),
+                        did_you_mean(id, assets.catalog.iter().map(|e| e.id.as_str())),
+                    ));
+                };
+                if named(id) {
+                    return Err(bad(
+                        "distractors.objects",
+                        id,
+                        format!(
+                            "`{id}` ({}) is one of the task's own toys or could be what \"{}\" names",
+                            entry.name, s.instruction
+                        ),
+                        Some("a distractor must not be a toy the instruction could mean".into()),
+                    ));
+                }
+            }
+            for r in &set.regions {
+                if r != VIEW_ANY && region(r).is_none() {
+                    return Err(bad(
+                        "distractors.regions",
+                        r,
+                        format!("unknown region `{r}`"),
+                        did_you_mean(r, regions().iter().map(|g| g.name).chain([VIEW_ANY])),
+                    ));
+                }
+            }
+            let pool = if set.objects.is_empty() {
+                everyday()
+            } else {
+                set.objects.clone()
+            };
+            let regions = if set.regions.is_empty() || set.regions.iter().any(|r| r == VIEW_ANY) {
+                view()
+            } else {
+                set.regions.clone()
+            };
+            (count, pool, regions)
+        }
+    };
+    if count[1] > 0 && pool.is_empty() {
+        return Err(bad(
+            field,
+            "instruction",
+            "every everyday toy could be what the instruction names".into(),
+            Some("give your own set: `distractors: { objects: [...] }`, or `none`".into()),
+        ));
+    }
+    Ok(Distractors {
+        count,
+        pool,
+        regions,
     })
 }
 
@@ -523,6 +715,19 @@ fn check_stages(
         }
         last = st.credit;
         for p in &st.all {
+            let (what, v, lim) = match p {
+                Predicate::Lifted { height, .. } => ("height", *height, 0.5),
+                Predicate::NextTo { max_dist, .. } => ("max_dist", *max_dist, 0.5),
+                _ => ("", 0.1, 1.0),
+            };
+            if !(v > 0.0 && v <= lim) {
+                return Err(bad(
+                    &format!("{field}.{what}"),
+                    &format!("{what}:"),
+                    format!("{v} m is outside 0..{lim} m"),
+                    Some("give a finite distance in metres".into()),
+                ));
+            }
             for (obj, allow_sink) in p.objects() {
                 if !(names.contains(&obj) || (allow_sink && obj == "sink")) {
                     return Err(bad(

@@ -21,7 +21,7 @@ use sinkbench_sim::scene::*;
 use sinkbench_sim::{PlacedObject, SceneSpec, SimAssets};
 
 use crate::error::TaskError;
-use crate::regions::{region, DISTRACTOR_SETS};
+use crate::regions::{instruction_names, region, DISTRACTOR_SETS, VIEW_ANY, VIEW_REGIONS};
 use crate::resolve::{StartPlace, Task, TaskObject};
 use crate::spec::Role;
 
@@ -72,37 +72,24 @@ pub fn sample_episode(
     let seed = trial_seed(run_seed, &task.id, task.version, trial);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let fixtures = fixture_shapes(assets);
-    let mut placed: Vec<(TaskObject, Isometry3<f64>, SharedShape)> = Vec::new();
+    let mut placed: Vec<Placed> = Vec::new();
     for o in &task.objects {
         let (pose, shape) = place_one(task, assets, o, &placed, &fixtures, &mut rng)?;
         placed.push((o.clone(), pose, shape));
     }
 
-    // Scene variations: distractors, colours, light.
-    let v = &task.variation;
-    if !v.distractors.is_empty() {
-        let set_name = &v.distractors[rng.random_range(0..v.distractors.len())];
-        let (_, ids, region_name) = DISTRACTOR_SETS
-            .iter()
-            .find(|(n, _, _)| n == set_name)
-            .copied()
-            .unwrap_or(("", &[], "counter"));
-        let [lo, hi] = v.distractor_count.unwrap_or([1, ids.len() as u32]);
-        let n = rng.random_range(lo..=hi.min(ids.len() as u32)) as usize;
-        let mut pool: Vec<&str> = ids.to_vec();
-        for k in 0..n {
-            let id = pool.remove(rng.random_range(0..pool.len()));
-            let d = TaskObject {
-                name: format!("distractor_{k}_{id}"),
-                id: id.to_string(),
-                role: Role::Distractor,
-                place: StartPlace::Region(region_name.to_string()),
-                yaw: [-std::f64::consts::PI, std::f64::consts::PI],
-            };
-            let (pose, shape) = place_one(task, assets, &d, &placed, &fixtures, &mut rng)?;
-            placed.push((d, pose, shape));
+    // The new-scene axis's clutter, then the everyday distractors; a layout where too few fit
+    // is drawn again (the task's own toys stay).
+    let own = placed.len();
+    let mut tries = 0;
+    while let Err(e) = place_all_distractors(task, assets, &mut placed, &fixtures, &mut rng) {
+        tries += 1;
+        if tries >= DISTRACTOR_LAYOUTS {
+            return Err(e);
         }
+        placed.truncate(own);
     }
+    let v = &task.variation;
     let pick = |list: &Vec<[f64; 3]>, rng: &mut ChaCha8Rng, default: [f64; 3]| {
         if list.is_empty() {
             default
@@ -111,7 +98,12 @@ pub fn sample_episode(
         }
     };
     let pick_path = |list: &Vec<String>, rng: &mut ChaCha8Rng, assets: &SimAssets| {
-        (!list.is_empty()).then(|| assets.dir.join(&list[rng.random_range(0..list.len())]))
+        (!list.is_empty()).then(|| {
+            let rel = &list[rng.random_range(0..list.len())];
+            // Checked at load time (resolve); resolved again so a run reads only inside assets/.
+            sinkbench_sim::asset_path::resolve_image(&assets.dir, rel)
+                .unwrap_or_else(|_| assets.dir.join(rel))
+        })
     };
     let base = Appearance::default();
     let appearance = Appearance {
@@ -129,6 +121,20 @@ pub fn sample_episode(
         // Drawn last, and only when listed, so that tasks without textures keep their draws.
         counter_texture: pick_path(&v.counter_textures, &mut rng, assets),
         wall_texture: pick_path(&v.wall_textures, &mut rng, assets),
+        camera_offset: match v.camera_jitter {
+            Some(j) => {
+                let (p, r) = (j.position, j.rotation.to_radians());
+                std::array::from_fn(|i| {
+                    let m = if i < 3 { p } else { r };
+                    if m > 0.0 {
+                        rng.random_range(-m..=m)
+                    } else {
+                        0.0
+                    }
+                })
+            }
+            None => [0.0; 6],
+        },
     };
 
     let objects = placed
@@ -153,6 +159,122 @@ pub fn sample_episode(
         scene: SceneSpec::with_objects(objects),
         appearance,
     })
+}
+
+/// Layouts of distractors tried before a trial's sampling gives up.
+pub const DISTRACTOR_LAYOUTS: usize = 5;
+
+/// Places the new-scene clutter of the task's sets, then its everyday distractors.
+fn place_all_distractors(
+    task: &Task,
+    assets: &SimAssets,
+    placed: &mut Vec<Placed>,
+    fixtures: &[(Pose, SharedShape)],
+    rng: &mut ChaCha8Rng,
+) -> Result<(), TaskError> {
+    let v = &task.variation;
+    if !v.distractors.is_empty() {
+        let set_name = &v.distractors[rng.random_range(0..v.distractors.len())];
+        let (_, ids, region_name) = DISTRACTOR_SETS
+            .iter()
+            .find(|(n, _, _)| n == set_name)
+            .copied()
+            .unwrap_or(("", &[], VIEW_ANY));
+        let pool: Vec<String> = ids
+            .iter()
+            .filter(|id| may_distract(task, assets, id))
+            .map(|id| id.to_string())
+            .collect();
+        let [lo, hi] = v.distractor_count.unwrap_or([1, ids.len() as u32]);
+        let hi = hi.min(pool.len() as u32);
+        let n = rng.random_range(lo.min(hi)..=hi) as usize;
+        let regions: Vec<String> = if region_name == VIEW_ANY {
+            VIEW_REGIONS.iter().map(|r| r.to_string()).collect()
+        } else {
+            vec![region_name.to_string()]
+        };
+        let want = [lo.min(hi) as usize, n];
+        place_distractors(task, assets, (&pool, &regions, want), placed, fixtures, rng)?;
+    }
+    let d = &task.distractors;
+    if d.count[1] > 0 {
+        let n = rng.random_range(d.count[0]..=d.count[1]) as usize;
+        let want = [d.count[0] as usize, n];
+        place_distractors(
+            task,
+            assets,
+            (&d.pool, &d.regions, want),
+            placed,
+            fixtures,
+            rng,
+        )?;
+    }
+    Ok(())
+}
+
+/// Whether the catalog toy `id` may stand in a task's scene as a distractor: it is none of
+/// the task's own toys, and the instruction could not name it.
+fn may_distract(task: &Task, assets: &SimAssets, id: &str) -> bool {
+    !task.objects.iter().any(|o| o.id == id)
+        && assets
+            .catalog
+            .get(id)
+            .is_ok_and(|e| !instruction_names(&task.instruction, id, &e.name))
+}
+
+/// Gap kept between a distractor and the task's own toys (m): the open fingers reach about
+/// 3.1 cm either side of a grasp, so a distractor this far off never sits under them.
+pub const DISTRACTOR_CLEARANCE: f64 = 0.04;
+
+/// One placed object: what it is, where, and its collision shape.
+type Placed = (TaskObject, Isometry3<f64>, SharedShape);
+
+/// Places up to `want[1]` toys drawn without replacement from `pool`, each in the first of
+/// its shuffled `regions` where it fits; a toy that fits nowhere is passed over for the next.
+/// Fewer than `want[0]` placed is an error naming the last toy that did not fit.
+fn place_distractors(
+    task: &Task,
+    assets: &SimAssets,
+    (pool, regions, want): (&[String], &[String], [usize; 2]),
+    placed: &mut Vec<Placed>,
+    fixtures: &[(Pose, SharedShape)],
+    rng: &mut ChaCha8Rng,
+) -> Result<(), TaskError> {
+    let mut pool: Vec<&String> = pool.iter().collect();
+    let mut count = 0;
+    let mut last_err = None;
+    while count < want[1] && !pool.is_empty() {
+        let id = pool.remove(rng.random_range(0..pool.len()));
+        let mut order: Vec<&String> = regions.iter().collect();
+        for i in (1..order.len()).rev() {
+            order.swap(i, rng.random_range(0..=i));
+        }
+        let k = placed
+            .iter()
+            .filter(|(o, _, _)| o.role == Role::Distractor)
+            .count();
+        for r in order {
+            let d = TaskObject {
+                name: format!("distractor_{k}_{id}"),
+                id: id.clone(),
+                role: Role::Distractor,
+                place: StartPlace::Region(r.clone()),
+                yaw: [-std::f64::consts::PI, std::f64::consts::PI],
+            };
+            match place_one(task, assets, &d, placed, fixtures, rng) {
+                Ok((pose, shape)) => {
+                    placed.push((d, pose, shape));
+                    count += 1;
+                    break;
+                }
+                Err(e) => last_err = Some(e),
+            }
+        }
+    }
+    match last_err {
+        Some(e) if count < want[0] => Err(e),
+        _ => Ok(()),
+    }
 }
 
 /// Fixture shapes that objects must not start inside: the sink and the stove.
@@ -187,7 +309,7 @@ fn place_one(
     task: &Task,
     assets: &SimAssets,
     o: &TaskObject,
-    placed: &[(TaskObject, Isometry3<f64>, SharedShape)],
+    placed: &[Placed],
     fixtures: &[(Pose, SharedShape)],
     rng: &mut ChaCha8Rng,
 ) -> Result<(Isometry3<f64>, SharedShape), TaskError> {
@@ -298,7 +420,20 @@ fn place_one(
                 continue;
             }
         }
-        // Other objects (not the one it stands on).
+        // Other objects (not the one it stands on); distractors keep clear of the task's own.
+        let gap = |p: &TaskObject, pshape: &SharedShape| match (o.role, p.role) {
+            (Role::Distractor, Role::Distractor) => task.min_separation,
+            // A toy to be picked turns about its grasp as it rises and sweeps about its
+            // half-length: a long one keeps distractors that far off.
+            (Role::Distractor, Role::Source) => {
+                let h = pshape.compute_local_aabb().half_extents();
+                task.min_separation
+                    .max(DISTRACTOR_CLEARANCE)
+                    .max(h.x.max(h.y) as f64)
+            }
+            (Role::Distractor, _) => task.min_separation.max(DISTRACTOR_CLEARANCE),
+            _ => task.min_separation,
+        };
         let clash = placed.iter().find(|(p, ppose, pshape)| {
             if base.as_deref() == Some(p.name.as_str()) {
                 return false;
@@ -306,13 +441,14 @@ fn place_one(
             let d = query::distance(&iso_to_pose(ppose), pshape.as_ref(), &gp, shape.as_ref())
                 .map(|d| d.distance)
                 .unwrap_or(0.0);
-            (d as f64) < task.min_separation
+            (d as f64) < gap(p, pshape)
         });
-        if let Some((p, _, _)) = clash {
+        if let Some((p, _, pshape)) = clash {
             *rejections
                 .entry(format!(
-                    "closer than {} m to `{}`",
-                    task.min_separation, p.name
+                    "closer than {:.3} m to `{}`",
+                    gap(p, pshape),
+                    p.name
                 ))
                 .or_default() += 1;
             continue;
@@ -331,6 +467,12 @@ fn place_one(
                     .or_default() += 1;
                 continue;
             }
+        }
+        if o.role == Role::Distractor && !in_view(&pose, &model.parts, model.height) {
+            *rejections
+                .entry("it leaves the sink camera's image".into())
+                .or_default() += 1;
+            continue;
         }
         if o.role == Role::Source {
             if let Some(g) = model.grasp() {
@@ -356,6 +498,25 @@ fn place_one(
         object: o.name.clone(),
         attempts: MAX_ATTEMPTS,
         constraint,
+    })
+}
+
+/// Margin a distractor keeps from the sink camera image's edges (fraction of its width), so
+/// that a few millimetres of camera jitter keep it whole in view.
+const VIEW_MARGIN: f64 = 0.03;
+
+/// Whether an object at `pose` lies whole inside the sink camera's image: its footprint at
+/// its bottom and at its top projects inside, [`VIEW_MARGIN`] from the edges.
+fn in_view(pose: &Isometry3<f64>, parts: &[(Pose, SharedShape)], height: f64) -> bool {
+    let cam = sinkbench_sim::render::Camera::bridge_sink(&robot_base_pose());
+    let (w, h) = (cam.width as f64, cam.height as f64);
+    let m = VIEW_MARGIN * w;
+    footprint(parts).iter().all(|[x, y]| {
+        [0.0, height].iter().all(|z| {
+            let p = pose * nalgebra::Point3::new(*x, *y, *z);
+            cam.project(&p)
+                .is_some_and(|([u, v], _)| u >= m && u <= w - m && v >= m && v <= h - m)
+        })
     })
 }
 

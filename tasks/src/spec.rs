@@ -50,6 +50,9 @@ pub struct Defaults {
     /// Views the policy gets after the sink camera's.
     #[serde(default)]
     pub cameras: Option<Vec<ExtraCamera>>,
+    /// Toys drawn per trial into the sink camera's view, besides the task's own.
+    #[serde(default)]
+    pub distractors: Option<DistractorSpec>,
 }
 
 /// Views a task can add after the sink camera's, which is always the policy's first image and
@@ -112,6 +115,11 @@ pub struct TaskSpec {
     /// Views the policy gets after the sink camera's (else the file's default, else none).
     #[serde(default)]
     pub cameras: Option<Vec<ExtraCamera>>,
+    /// Toys drawn per trial into the sink camera's view besides the task's own (else the
+    /// file's default, else 1 to 3 from the everyday set). `none`, a count, `[min, max]`, or
+    /// a set: `{ count: [1, 2], objects: [carrot, salt], regions: [sink, counter_front] }`.
+    #[serde(default)]
+    pub distractors: Option<DistractorSpec>,
     /// Real-robot results from the literature, to set beside simulated ones.
     #[serde(default)]
     pub reference: Option<Reference>,
@@ -361,6 +369,50 @@ pub struct SceneVariation {
     /// Light azimuth range in degrees, [min, max].
     #[serde(default)]
     pub light_azimuth: Option<[f64; 2]>,
+    /// A small drift of the sink camera from the Bridge pose per trial, as real set-ups
+    /// drift between sessions.
+    #[serde(default)]
+    pub camera_jitter: Option<CameraJitter>,
+}
+
+/// How far the sink camera may drift from its Bridge pose in a trial.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CameraJitter {
+    /// Largest offset along each axis (m, at most 0.02).
+    pub position: f64,
+    /// Largest turn about each axis (degrees, at most 5).
+    pub rotation: f64,
+}
+
+/// The distractors of a task, as written.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum DistractorSpec {
+    /// `none` (the task's own objects only) or `default` (1 to 3 everyday toys).
+    Keyword(String),
+    /// Exactly this many everyday toys.
+    Count(u32),
+    /// Between min and max everyday toys, [min, max].
+    Range([u32; 2]),
+    /// Your own set.
+    Set(DistractorSetSpec),
+}
+
+/// A task's own distractor set: how many, drawn from which toys, into which regions.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DistractorSetSpec {
+    /// How many per trial, [min, max] (default [1, 3]).
+    #[serde(default)]
+    pub count: Option<[u32; 2]>,
+    /// Catalog ids to draw from (default: the everyday set). Toys the instruction could name
+    /// are an error here.
+    #[serde(default)]
+    pub objects: Vec<String>,
+    /// Regions they go in (default: the regions in the sink camera's view).
+    #[serde(default)]
+    pub regions: Vec<String>,
 }
 
 /// Real-robot results from a paper.
@@ -386,6 +438,25 @@ impl<'de> Deserialize<'de> for Placement {
             v => PlacementSpec::deserialize(v)
                 .map(Placement::Detailed)
                 .map_err(|e| D::Error::custom(format!("at: {e}"))),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for DistractorSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_yaml::Value::deserialize(d)?;
+        match &v {
+            serde_yaml::Value::String(s) => Ok(DistractorSpec::Keyword(s.clone())),
+            serde_yaml::Value::Number(_) => u32::deserialize(v)
+                .map(DistractorSpec::Count)
+                .map_err(|e| D::Error::custom(format!("distractors: {e}"))),
+            serde_yaml::Value::Sequence(_) => <[u32; 2]>::deserialize(v)
+                .map(DistractorSpec::Range)
+                .map_err(|e| D::Error::custom(format!("distractors: [min, max]: {e}"))),
+            _ => DistractorSetSpec::deserialize(v)
+                .map(DistractorSpec::Set)
+                .map_err(|e| D::Error::custom(format!("distractors: {e}"))),
         }
     }
 }

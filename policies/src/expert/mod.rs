@@ -23,6 +23,9 @@ use motion::{PickPlace, PickPlaceGoal, View};
 
 /// Lift above the grasp before carrying (m): clears the sink's rim from inside the basin.
 const LIFT: f64 = 0.10;
+/// Height a carried toy's bottom keeps over the top of every other toy (m), as over the
+/// sink's rim.
+const CARRY_MARGIN: f64 = 0.02;
 
 /// The scripted expert.
 #[derive(Clone, Debug, Default)]
@@ -79,7 +82,17 @@ impl ExpertPolicy {
                     PolicyError::Plan(format!("`{}` does not fit the gripper", m.object))
                 })?;
                 let place = plan::release_point(state, plan, &m.object, &m.to)?;
-                let clearance = plan.carry_clearance;
+                // The other toys, where they stand now, are obstacles like the fixtures: the
+                // fingers keep clear of them at the grasp, and the carry rises over the
+                // tallest of them as over the sink's rim.
+                let others = state.objects.iter().filter(|o| o.name != m.object);
+                let mut obstacles = plan.obstacles.clone();
+                let mut clearance = plan.carry_clearance;
+                for o in others {
+                    let (lo, hi) = (o.aabb_lo, o.aabb_hi);
+                    obstacles.push([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]);
+                    clearance = clearance.max(hi.z + CARRY_MARGIN);
+                }
                 self.current = Some(PickPlace::new(
                     grasp,
                     self.control_hz,
@@ -89,7 +102,7 @@ impl ExpertPolicy {
                         lift: LIFT,
                         hold: 0.0,
                         clearance,
-                        obstacles: plan.obstacles.clone(),
+                        obstacles,
                     },
                 )?);
             }

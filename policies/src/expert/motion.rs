@@ -566,7 +566,12 @@ impl PickPlace {
                 // rim): a carry that rose while it moved would knock the toy against the rim.
                 let mut z_world = self.grasp_z + self.goal.lift;
                 if self.goal.place.is_some() {
-                    z_world = z_world.max(self.goal.clearance + self.ee_over_bottom);
+                    // From the held toy's lowest point now: one held off its centre swings
+                    // down as it rises, and must clear the rim (and the other toys) hanging.
+                    let (lo, _) = world.object_aabb(&self.goal.object)?;
+                    let ee_world = (world.base_pose() * ee).translation.vector;
+                    let hang = (ee_world.z - lo.z).max(self.ee_over_bottom);
+                    z_world = z_world.max(self.goal.clearance + hang);
                 }
                 let z = to_base(Vector3::new(0.0, 0.0, z_world)).z;
                 Ok(top_down(Vector3::new(current.x, current.y, z), self.yaw))

@@ -52,6 +52,20 @@ impl Camera {
         }
     }
 
+    /// The same camera moved by `offset` in its own frame: x, y, z (m), then turns about
+    /// x, y, z (rad), as a real set-up drifts; all zeros leave it as it is.
+    pub fn jittered(mut self, offset: &[f64; 6]) -> Self {
+        if offset.iter().any(|v| *v != 0.0) {
+            let [x, y, z, rx, ry, rz] = *offset;
+            let d = Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                UnitQuaternion::from_euler_angles(rx, ry, rz),
+            );
+            self.pose *= d;
+        }
+        self
+    }
+
     /// Bridge's wrist camera: wide-angle (100 degrees across 640x480), riding on the gripper
     /// 9 cm behind and 6 cm above the end-effector point, looking along the approach axis at
     /// a point 5 cm past the fingertips' centre; `ee` is the world pose of `ee_gripper_link`

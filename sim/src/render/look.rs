@@ -22,6 +22,9 @@ pub struct Look {
     pub counter_texture: Option<std::path::PathBuf>,
     /// An image for the back wall, likewise.
     pub wall_texture: Option<std::path::PathBuf>,
+    /// The sink camera's drift from its Bridge pose, in the camera's own frame: x, y, z (m),
+    /// then turns about x, y, z (rad). Zero unless the task jitters the camera.
+    pub camera_offset: [f64; 6],
 }
 
 impl Default for Look {
@@ -34,6 +37,7 @@ impl Default for Look {
             overlay: None,
             counter_texture: None,
             wall_texture: None,
+            camera_offset: [0.0; 6],
         }
     }
 }

@@ -31,16 +31,34 @@ fn vs_shadow(@location(0) pos: vec3<f32>) -> @builtin(position) vec4<f32> {
     return d.light_view_proj * d.model * vec4<f32>(pos, 1.0);
 }
 
-// 1 where the light reaches `world`, 0 in shadow.
-fn light_reaching(world: vec3<f32>) -> f32 {
+// Shadow map texel (512 texels across), in the map's 0..1 coordinates.
+const SHADOW_TEXEL: f32 = 1.0 / 512.0;
+
+// 1 where the light reaches `world`, 0 in shadow, and in between across a soft edge:
+// percentage-closer filtering of four depth comparisons on a grid turned by a per-pixel
+// angle, 1.5 texels out, so a shadow's edge is a penumbra about three texels (a centimetre)
+// wide rather than the map's stair-steps.
+fn light_reaching(world: vec3<f32>, pixel: vec2<f32>) -> f32 {
     if d.id.y == 0u {
         return 1.0;
     }
     let l = d.light_view_proj * vec4<f32>(world, 1.0);
     let uv = vec2<f32>(l.x * 0.5 + 0.5, 0.5 - l.y * 0.5);
-    let lit = textureSampleCompareLevel(shadow_map, shadow_sampler, uv, l.z - SHADOW_BIAS);
     let inside = all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)) && l.z <= 1.0;
-    return select(1.0, lit, inside);
+    if !inside {
+        return 1.0;
+    }
+    // Interleaved gradient noise: a fixed angle per pixel, so frames are deterministic.
+    let a = 6.2831853 * fract(52.982918 * fract(dot(pixel, vec2<f32>(0.06711056, 0.00583715))));
+    let r = 1.5 * SHADOW_TEXEL;
+    let u = vec2<f32>(cos(a), sin(a)) * r;
+    let v = vec2<f32>(-u.y, u.x);
+    let z = l.z - SHADOW_BIAS;
+    let lit = textureSampleCompareLevel(shadow_map, shadow_sampler, uv + u, z)
+        + textureSampleCompareLevel(shadow_map, shadow_sampler, uv - u, z)
+        + textureSampleCompareLevel(shadow_map, shadow_sampler, uv + v, z)
+        + textureSampleCompareLevel(shadow_map, shadow_sampler, uv - v, z);
+    return 0.25 * lit;
 }
 
 struct VsOut {
@@ -80,16 +98,22 @@ struct FsOut {
     @location(1) truth: vec2<u32>,
 };
 
-// Flat Lambert shading of a surface of colour `albedo` at `world`, and its ground truth.
-fn shade(world: vec3<f32>, albedo: vec3<f32>) -> FsOut {
+// Flat Lambert shading of a surface of colour `albedo` at `world` (seen at `pixel`), and its
+// ground truth.
+fn shade(world: vec3<f32>, pixel: vec2<f32>, albedo: vec3<f32>) -> FsOut {
     var o: FsOut;
     let face = cross(dpdx(world), dpdy(world));
     let n = select(vec3<f32>(0.0, 0.0, 1.0), normalize(face), dot(face, face) > 0.0);
     // Two-sided: flip normals that face away from the camera.
     let to_cam = normalize(d.camera_pos.xyz - world);
     let nn = select(-n, n, dot(n, to_cam) >= 0.0);
-    let diffuse = max(dot(nn, -normalize(d.light_dir.xyz)), 0.0) * d.light_dir.w
-        * light_reaching(world);
+    let facing = max(dot(nn, -normalize(d.light_dir.xyz)), 0.0);
+    // Faces turned away from the light are dark whatever the map says: no lookups there.
+    var reach = 0.0;
+    if facing > 0.0 {
+        reach = light_reaching(world, pixel);
+    }
+    let diffuse = facing * d.light_dir.w * reach;
     let light = d.camera_pos.w + diffuse;
     o.colour = vec4<f32>(clamp(albedo * light, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
     o.truth = vec2<u32>(d.id.x, bitcast<u32>(dot(world - d.camera_pos.xyz, d.camera_fwd.xyz)));
@@ -98,7 +122,7 @@ fn shade(world: vec3<f32>, albedo: vec3<f32>) -> FsOut {
 
 @fragment
 fn fs_main(i: VsOut) -> FsOut {
-    return shade(i.world, d.colour.rgb);
+    return shade(i.world, i.clip.xy, d.colour.rgb);
 }
 
 // Scene textures (counter, wall) tile the face's plane every this many metres, projected
@@ -111,13 +135,13 @@ fn fs_planar(i: VsOut) -> FsOut {
     let across = select(i.world.xy, i.world.xz, a.y >= a.z);
     let uv = select(across, i.world.yz, a.x >= a.y && a.x >= a.z);
     let texel = textureSampleLevel(surface, surface_sampler, uv / PLANAR_TILE, 0.0).rgb;
-    return shade(i.world, d.colour.rgb * texel);
+    return shade(i.world, i.clip.xy, d.colour.rgb * texel);
 }
 
 @fragment
 fn fs_textured(i: VsOutTextured) -> FsOut {
     let texel = textureSampleLevel(surface, surface_sampler, i.uv, 0.0).rgb;
-    return shade(i.world, d.colour.rgb * texel);
+    return shade(i.world, i.clip.xy, d.colour.rgb * texel);
 }
 
 // The truth alone (no colour target), for frames nobody looks at: the same values as
