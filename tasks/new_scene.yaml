@@ -1,17 +1,18 @@
 # New-scene generalization: clutter, counter and wall textures, colours, lighting and a
-# drifting camera (RAD paper, axis 3). Every trial shows the everyday distractors of all
-# suites (1 to 3) plus two pieces of new-scene clutter (sponge, soda can, mug, milk carton,
-# rubber duck), 3 to 5 in all, in the sink camera's view; the clutter toys and the textures
-# appear in no other suite.
+# drifting camera (RAD paper, axis 3). Every trial shows 2 or 3 of the everyday distractors
+# of all suites plus 1 or 2 pieces of new-scene clutter (sponge, soda can, mug, milk carton,
+# rubber duck), 3 to 5 in all (2 to 4 where a plate fills the basin), in the sink camera's
+# view; the clutter toys and the textures appear in no other suite.
 # References: img/RT-H/ce.png (seen in human data) and img/RT-H/gen.png (unseen).
 suite: new_scene
 defaults:
   axis: new_scene
   split: unseen
   max_steps: 60
+  distractors: [2, 3]
   scene:
     distractors: [clutter, kitchen, toys]
-    distractor_count: [2, 2]
+    distractor_count: [1, 2]
     counter_textures: [textures/gravel.png, textures/grass.png]
     wall_textures: [textures/brick.png]
     counter_colours: [[0.76, 0.60, 0.42], [0.55, 0.55, 0.58], [0.90, 0.90, 0.88], [0.35, 0.25, 0.20]]
@@ -50,6 +51,7 @@ tasks:
 
   - id: put_carrot_on_plate_new_scene
     version: 3
+    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
     instruction: put the carrot on the plate
     objects:
       carrot: { id: carrot, role: source, at: sink_front }
@@ -75,7 +77,7 @@ tasks:
     distractors: [1, 2]
     scene:
       distractors: [clutter]
-      distractor_count: [3, 3]
+      distractor_count: [2, 3]
       counter_textures: [textures/gravel.png, textures/grass.png]
       wall_textures: [textures/brick.png]
       light_intensity: [0.6, 1.3]
@@ -84,6 +86,7 @@ tasks:
 
   - id: put_potato_on_plate_among_toys
     version: 3
+    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
     instruction: put the potato on the plate
     objects:
       potato: { id: potato, role: source, at: sink_front }
@@ -91,7 +94,7 @@ tasks:
     scoring: pick_and_place
     scene:
       distractors: [toys]
-      distractor_count: [2, 2]
+      distractor_count: [1, 2]
       counter_textures: [textures/gravel.png, textures/grass.png]
       wall_textures: [textures/brick.png]
       light_intensity: [0.5, 0.8]
@@ -100,6 +103,7 @@ tasks:
 
   - id: put_salt_on_plate_in_kitchen
     version: 3
+    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
     instruction: put the salt on the plate
     objects:
       salt: { id: salt, role: source, at: sink_front }
@@ -107,7 +111,7 @@ tasks:
     scoring: pick_and_place
     scene:
       distractors: [kitchen]
-      distractor_count: [2, 2]
+      distractor_count: [1, 2]
       counter_textures: [textures/gravel.png, textures/grass.png]
       wall_textures: [textures/brick.png]
       light_intensity: [0.6, 1.3]
@@ -130,7 +134,7 @@ tasks:
     scoring: pick
     scene:
       distractors: [clutter, kitchen, toys]
-      distractor_count: [2, 2]
+      distractor_count: [1, 2]
       counter_textures: [textures/gravel.png]
       wall_textures: [textures/brick.png]
       counter_colours: [[0.30, 0.30, 0.32]]

@@ -20,15 +20,16 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// Pixels of segmentation id `id` in a frame.
-fn pixels(tile: &sinkbench_bench::tasks_cmd::PreviewTile, name: &str) -> usize {
+/// Pixels object `name` covers when drawn alone: zero when the renderer never drew it (as
+/// from the second row on, when the sheet's renderer knew only the first task's toys).
+fn pixels(tile: &sinkbench_bench::tasks_cmd::PreviewTile, name: &str) -> u32 {
     let id = tile
         .objects
         .iter()
         .find(|(_, n)| n == name)
         .map(|(id, _)| *id)
         .unwrap_or_else(|| panic!("{}: no object {name}", tile.task));
-    tile.frame.segmentation.iter().filter(|s| **s == id).count()
+    *tile.frame.unoccluded.get(&id).unwrap_or(&0)
 }
 
 #[test]

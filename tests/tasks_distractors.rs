@@ -57,10 +57,15 @@ fn every_shipped_task_has_distractors_it_does_not_name() {
         for seed in [0, 1, 2] {
             for trial in 0..3 {
                 let ids = distractor_ids(&task, seed, trial);
-                let (lo, hi) = match task.axis {
-                    Axis::NewScene => (3, 5),
-                    _ => (1, 3),
-                };
+                // What the task asks for: its everyday toys plus, in a new scene, clutter.
+                let v = &task.variation;
+                let clutter_range = v.distractor_count.unwrap_or([0, 0]);
+                let (lo, hi) = (
+                    (task.distractors.count[0] + clutter_range[0]) as usize,
+                    (task.distractors.count[1] + clutter_range[1]) as usize,
+                );
+                let least = if task.axis == Axis::NewScene { 2 } else { 1 };
+                assert!(lo >= least, "{} asks for too few distractors", task.id);
                 assert!(
                     (lo..=hi).contains(&ids.len()),
                     "{} seed {seed} trial {trial}: {} distractors {ids:?}, expected {lo} to {hi}",

@@ -265,10 +265,10 @@ objects:
     name: the sponge
     mass: 0.01
     friction: 0.9
-    shape: { box: { size: [0.08, 0.05, 0.025] } }
+    shape: { box: { size: [0.06, 0.04, 0.02] } }
     look: { colour: [0.95, 0.85, 0.20] }
-    grasp: { point: [0.0, 0.0, 0.0], width: 0.05 }
-    source: "kitchen sponge, 80 x 50 x 25 mm; a new-scene distractor"
+    grasp: { point: [0.0, 0.0, 0.0], width: 0.04 }
+    source: "toy kitchen sponge, 60 x 40 x 20 mm; a new-scene distractor"
   - id: soda_can
     name: the soda can
     mass: 0.03

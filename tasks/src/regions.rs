@@ -61,6 +61,9 @@ pub fn regions() -> Vec<Region> {
         // The counter between the robot's base and the sink, at the bottom of the sink
         // camera's image: in view, for distractors.
         rect("counter_front", -0.012, -0.02, 0.03, 0.09, c),
+        // The strip of counter right of the sink, at the image's right edge: in view, for
+        // small distractors (centres here; the whole toy must stay in the image).
+        rect("counter_right", -0.28, 0.334, -0.10, 0.35, c),
         // The counter behind the sink, at the top of the image, out of reach: for distractors.
         rect("behind_sink", -0.44, -0.05, -0.32, 0.30, c),
         rect("counter_near", -0.02, -0.20, 0.10, -0.10, c),
@@ -119,8 +122,9 @@ pub const DISTRACTOR_SETS: &[(&str, &[&str], &str)] = &[
 pub const VIEW_ANY: &str = "in_view";
 
 /// Regions the sink camera sees whole, where distractors go by default: the basin, the front
-/// compartment, and the strips of counter in view in front of and left of the sink.
-pub const VIEW_REGIONS: &[&str] = &["sink", "sink_front", "counter_front", "counter_view"];
+/// compartment, and the strips of counter in view in front of and right of the sink. (Not
+/// `counter_view`: the sink's wall hides all but the tops of toys there.)
+pub const VIEW_REGIONS: &[&str] = &["sink", "sink_front", "counter_front", "counter_right"];
 
 /// The everyday toys that stand around in every scene (1 to 3 per trial unless a task says
 /// otherwise): toys of the compositional suite, small enough for the regions in view. None

@@ -222,8 +222,10 @@ fn may_distract(task: &Task, assets: &SimAssets, id: &str) -> bool {
             .is_ok_and(|e| !instruction_names(&task.instruction, id, &e.name))
 }
 
-/// Gap kept between a distractor and the task's own toys (m): the open fingers reach about
-/// 3.1 cm either side of a grasp, so a distractor this far off never sits under them.
+/// Gap kept between a distractor and the toys to be picked or set down beside (m): the open
+/// fingers reach about 3.1 cm either side of a grasp, so a distractor this far off never
+/// sits under them. Targets keep only the task's minimum separation: a toy is released over
+/// a target's middle.
 pub const DISTRACTOR_CLEARANCE: f64 = 0.04;
 
 /// One placed object: what it is, where, and its collision shape.
@@ -431,7 +433,8 @@ fn place_one(
                     .max(DISTRACTOR_CLEARANCE)
                     .max(h.x.max(h.y) as f64)
             }
-            (Role::Distractor, _) => task.min_separation.max(DISTRACTOR_CLEARANCE),
+            // Released toys land over a target's middle; beside a reference, in the gap.
+            (Role::Distractor, Role::Reference) => task.min_separation.max(DISTRACTOR_CLEARANCE),
             _ => task.min_separation,
         };
         let clash = placed.iter().find(|(p, ppose, pshape)| {

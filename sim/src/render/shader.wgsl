@@ -33,16 +33,20 @@ fn vs_shadow(@location(0) pos: vec3<f32>) -> @builtin(position) vec4<f32> {
 
 // Shadow map texel (512 texels across), in the map's 0..1 coordinates.
 const SHADOW_TEXEL: f32 = 1.0 / 512.0;
+// About one and a half texels of the map (1.1 m across) in metres.
+const SHADOW_NORMAL_OFFSET: f32 = 0.003;
 
 // 1 where the light reaches `world`, 0 in shadow, and in between across a soft edge:
 // percentage-closer filtering of four depth comparisons on a grid turned by a per-pixel
 // angle, 1.5 texels out, so a shadow's edge is a penumbra about three texels (a centimetre)
 // wide rather than the map's stair-steps.
-fn light_reaching(world: vec3<f32>, pixel: vec2<f32>) -> f32 {
+fn light_reaching(world: vec3<f32>, normal: vec3<f32>, pixel: vec2<f32>) -> f32 {
     if d.id.y == 0u {
         return 1.0;
     }
-    let l = d.light_view_proj * vec4<f32>(world, 1.0);
+    // Looked up from a point pushed off the surface along its normal by about the filter's
+    // reach, so the spread lookups do not find the surface itself (shadow acne).
+    let l = d.light_view_proj * vec4<f32>(world + normal * SHADOW_NORMAL_OFFSET, 1.0);
     let uv = vec2<f32>(l.x * 0.5 + 0.5, 0.5 - l.y * 0.5);
     let inside = all(uv >= vec2<f32>(0.0)) && all(uv <= vec2<f32>(1.0)) && l.z <= 1.0;
     if !inside {
@@ -111,7 +115,7 @@ fn shade(world: vec3<f32>, pixel: vec2<f32>, albedo: vec3<f32>) -> FsOut {
     // Faces turned away from the light are dark whatever the map says: no lookups there.
     var reach = 0.0;
     if facing > 0.0 {
-        reach = light_reaching(world, pixel);
+        reach = light_reaching(world, nn, pixel);
     }
     let diffuse = facing * d.light_dir.w * reach;
     let light = d.camera_pos.w + diffuse;
