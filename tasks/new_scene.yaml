@@ -1,7 +1,7 @@
 # New-scene generalization: clutter, counter and wall textures, colours, lighting and a
 # drifting camera (RAD paper, axis 3). Every trial shows 2 or 3 of the everyday distractors
 # of all suites plus 1 or 2 pieces of new-scene clutter (sponge, soda can, mug, milk carton,
-# rubber duck), 3 to 5 in all (2 to 4 where a plate fills the basin), in the sink camera's
+# rubber duck), 3 to 5 in all (1 to 3 where a plate fills the basin), in the sink camera's
 # view; the clutter toys and the textures appear in no other suite.
 # References: img/RT-H/ce.png (seen in human data) and img/RT-H/gen.png (unseen).
 suite: new_scene
@@ -51,7 +51,7 @@ tasks:
 
   - id: put_carrot_on_plate_new_scene
     version: 3
-    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
+    distractors: [0, 1]   # the plate fills the basin: 1 to 3 toys in view
     instruction: put the carrot on the plate
     objects:
       carrot: { id: carrot, role: source, at: sink_front }
@@ -86,7 +86,7 @@ tasks:
 
   - id: put_potato_on_plate_among_toys
     version: 3
-    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
+    distractors: [0, 1]   # the plate fills the basin: 1 to 3 toys in view
     instruction: put the potato on the plate
     objects:
       potato: { id: potato, role: source, at: sink_front }
@@ -103,7 +103,7 @@ tasks:
 
   - id: put_salt_on_plate_in_kitchen
     version: 3
-    distractors: [1, 2]   # the plate fills the basin: 2 to 4 toys in view
+    distractors: [0, 1]   # the plate fills the basin: 1 to 3 toys in view
     instruction: put the salt on the plate
     objects:
       salt: { id: salt, role: source, at: sink_front }

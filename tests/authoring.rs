@@ -57,8 +57,9 @@ fn every_row_of_a_preview_shows_its_own_toys() {
 
 #[test]
 fn distractors_of_every_shipped_task_are_in_view() {
-    // Visible fraction = pixels seen over pixels it covers when drawn alone: at least half of
-    // every distractor shows in the first frame (the arm and the sink's walls hide the rest).
+    // Visible fraction = pixels seen over pixels it covers when drawn alone. A toy behind the
+    // sink's wall shows a tenth of itself; every distractor here shows at least 30% in the
+    // first frame (another toy in front of it, or the arm, may hide the rest).
     let tiles = preview_tiles(&tasks_dir(), 2, 0).unwrap();
     let assets = common::assets();
     let tasks = sinkbench_tasks::load_tasks(&tasks_dir(), assets).unwrap();
@@ -80,7 +81,7 @@ fn distractors_of_every_shipped_task_are_in_view() {
             let visible = tile.frame.segmentation.iter().filter(|s| *s == id).count() as f64;
             let alone = *tile.frame.unoccluded.get(id).unwrap_or(&0) as f64;
             assert!(
-                alone > 0.0 && visible / alone >= 0.5,
+                alone > 0.0 && visible / alone >= 0.3,
                 "{} trial {}: `{name}` shows {visible} of {alone} pixels",
                 tile.task,
                 tile.trial

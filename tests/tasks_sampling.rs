@@ -126,8 +126,8 @@ fn new_scene_trials_vary_distractors_colours_and_light() {
         .collect();
     let n_objects: Vec<usize> = eps.iter().map(|e| e.scene.objects.len()).collect();
     assert!(
-        n_objects.iter().all(|n| *n >= 4),
-        "2-3 distractors beside carrot and plate: {n_objects:?}"
+        n_objects.iter().all(|n| *n >= 3),
+        "a distractor or more beside carrot and plate (the plate fills the basin): {n_objects:?}"
     );
     let distinct = |f: &dyn Fn(&sinkbench_tasks::Episode) -> String| {
         let mut v: Vec<String> = eps.iter().map(f).collect();

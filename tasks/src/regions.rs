@@ -26,9 +26,10 @@ fn rect(name: &'static str, x0: f64, y0: f64, x1: f64, y1: f64, surface: f64) ->
     }
 }
 
-/// All named regions. `sink`, `sink_front`, `counter_view` and `behind_sink` are in the
-/// Bridge sink camera's view; the other counter regions lie left of the sink (world y < -0.08),
-/// in reach but out of that view.
+/// All named regions. `sink`, `sink_front` and `counter_front` are in the Bridge sink
+/// camera's view ([`VIEW_REGIONS`]); the sink's walls hide most of `counter_view`,
+/// `counter_right` and `behind_sink`; the other counter regions lie left of the sink (world y < -0.08), in
+/// reach but out of that view.
 pub fn regions() -> Vec<Region> {
     let c = COUNTER_HEIGHT;
     let [bx, by] = SINK_BASIN_CENTER;
@@ -61,9 +62,9 @@ pub fn regions() -> Vec<Region> {
         // The counter between the robot's base and the sink, at the bottom of the sink
         // camera's image: in view, for distractors.
         rect("counter_front", -0.012, -0.02, 0.03, 0.09, c),
-        // The strip of counter right of the sink, at the image's right edge: in view, for
-        // small distractors (centres here; the whole toy must stay in the image).
-        rect("counter_right", -0.28, 0.334, -0.10, 0.35, c),
+        // The strip of counter right of the sink, at the image's right edge: the sink's right
+        // wall hides the lower half of a small toy there.
+        rect("counter_right", -0.28, 0.334, -0.16, 0.35, c),
         // The counter behind the sink, at the top of the image, out of reach: for distractors.
         rect("behind_sink", -0.44, -0.05, -0.32, 0.30, c),
         rect("counter_near", -0.02, -0.20, 0.10, -0.10, c),
@@ -122,9 +123,9 @@ pub const DISTRACTOR_SETS: &[(&str, &[&str], &str)] = &[
 pub const VIEW_ANY: &str = "in_view";
 
 /// Regions the sink camera sees whole, where distractors go by default: the basin, the front
-/// compartment, and the strips of counter in view in front of and right of the sink. (Not
-/// `counter_view`: the sink's wall hides all but the tops of toys there.)
-pub const VIEW_REGIONS: &[&str] = &["sink", "sink_front", "counter_front", "counter_right"];
+/// compartment, and the strip of counter in view in front of the sink. (Not `counter_view`
+/// nor `counter_right`: the sink's walls hide all but the tops of toys there.)
+pub const VIEW_REGIONS: &[&str] = &["sink", "sink_front", "counter_front"];
 
 /// The everyday toys that stand around in every scene (1 to 3 per trial unless a task says
 /// otherwise): toys of the compositional suite, small enough for the regions in view. None

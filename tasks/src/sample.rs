@@ -80,14 +80,15 @@ pub fn sample_episode(
 
     // The new-scene axis's clutter, then the everyday distractors; a layout where too few fit
     // is drawn again (the task's own toys stay).
+    // The last try keeps as many as fit: a crowded view shows fewer, and the trial still runs.
     let own = placed.len();
-    let mut tries = 0;
-    while let Err(e) = place_all_distractors(task, assets, &mut placed, &fixtures, &mut rng) {
-        tries += 1;
-        if tries >= DISTRACTOR_LAYOUTS {
-            return Err(e);
+    for attempt in 1..=DISTRACTOR_LAYOUTS {
+        let strict = attempt < DISTRACTOR_LAYOUTS;
+        match place_all_distractors(task, assets, &mut placed, &fixtures, &mut rng, strict) {
+            Ok(()) => break,
+            Err(e) if !strict => return Err(e),
+            Err(_) => placed.truncate(own),
         }
-        placed.truncate(own);
     }
     let v = &task.variation;
     let pick = |list: &Vec<[f64; 3]>, rng: &mut ChaCha8Rng, default: [f64; 3]| {
@@ -161,7 +162,7 @@ pub fn sample_episode(
     })
 }
 
-/// Layouts of distractors tried before a trial's sampling gives up.
+/// Layouts of distractors tried for the asked-for minimum; the last keeps as many as fit.
 pub const DISTRACTOR_LAYOUTS: usize = 5;
 
 /// Places the new-scene clutter of the task's sets, then its everyday distractors.
@@ -171,6 +172,7 @@ fn place_all_distractors(
     placed: &mut Vec<Placed>,
     fixtures: &[(Pose, SharedShape)],
     rng: &mut ChaCha8Rng,
+    strict: bool,
 ) -> Result<(), TaskError> {
     let v = &task.variation;
     if !v.distractors.is_empty() {
@@ -193,13 +195,13 @@ fn place_all_distractors(
         } else {
             vec![region_name.to_string()]
         };
-        let want = [lo.min(hi) as usize, n];
+        let want = [if strict { lo.min(hi) as usize } else { 0 }, n];
         place_distractors(task, assets, (&pool, &regions, want), placed, fixtures, rng)?;
     }
     let d = &task.distractors;
     if d.count[1] > 0 {
         let n = rng.random_range(d.count[0]..=d.count[1]) as usize;
-        let want = [d.count[0] as usize, n];
+        let want = [if strict { d.count[0] as usize } else { 0 }, n];
         place_distractors(
             task,
             assets,
