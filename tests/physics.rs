@@ -80,7 +80,7 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
     for step in 0..40 {
         let mut a = rng.bridge_action();
         // Keep the random walk inside a box above the counter, away from the sink.
-        let t = w.controller().target_pose().translation.vector;
+        let t = w.controller().unwrap().target_pose().translation.vector;
         for (i, (lo, hi)) in [(0.18, 0.34), (-0.05, 0.20), (0.15, 0.30)]
             .iter()
             .enumerate()
@@ -94,7 +94,7 @@ fn controller_reaches_bridge_deltas_within_5mm_and_3_degrees() {
         if info.control.clamped {
             continue;
         }
-        let target = *w.controller().target_pose();
+        let target = *w.controller().unwrap().target_pose();
         let ee = w.ee_pose();
         worst_p = worst_p.max((target.translation.vector - ee.translation.vector).norm());
         worst_r = worst_r.max(target.rotation.angle_to(&ee.rotation).to_degrees());
@@ -156,8 +156,8 @@ fn out_of_reach_targets_are_clamped_and_flagged_not_panicking() {
         })
         .unwrap();
     assert!(info.control.clamped, "a target 2 m away must be flagged");
-    let q = *w.controller().joint_target();
-    for (qi, [lo, hi]) in q.iter().zip(w.controller().kinematics().limits()) {
+    let q = *w.controller().unwrap().joint_target();
+    for (qi, [lo, hi]) in q.iter().zip(w.controller().unwrap().kinematics().limits()) {
         assert!(
             *qi >= *lo && *qi <= *hi,
             "joint target {qi} outside [{lo}, {hi}]"

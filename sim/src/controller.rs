@@ -66,7 +66,10 @@ pub struct ControlInfo {
 
 /// `target` drawn back to within [`MAX_LEAD`] and [`MAX_LEAD_ROTATION`] of `measured`, or None
 /// when it is within both already.
-fn bounded_lead(target: &Isometry3<f64>, measured: &Isometry3<f64>) -> Option<Isometry3<f64>> {
+pub(crate) fn bounded_lead(
+    target: &Isometry3<f64>,
+    measured: &Isometry3<f64>,
+) -> Option<Isometry3<f64>> {
     let lead = target.translation.vector - measured.translation.vector;
     let turn = target.rotation * measured.rotation.inverse();
     let (d, a) = (lead.norm(), turn.angle());

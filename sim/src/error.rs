@@ -74,6 +74,9 @@ pub enum SimError {
         /// The action's kind, for the message.
         action: &'static str,
     },
+    /// An action or query the scene's embodiment does not have (joint positions for a hand).
+    #[error("{0}")]
+    Embodiment(String),
     /// The simulation produced a non-finite state or a body far outside the scene.
     #[error("physics blow-up: {0}")]
     Unstable(String),

@@ -12,6 +12,7 @@ pub mod assets;
 pub mod catalog;
 pub mod controller;
 pub mod error;
+pub mod hand;
 pub mod math;
 pub mod mesh;
 pub mod render;

@@ -98,6 +98,10 @@ pub struct SceneSpec {
     /// Robot start configuration (6 arm joints, 2 fingers).
     #[serde(default = "default_qpos")]
     pub robot_qpos: [f64; 8],
+    /// Who acts: the robot (default) or a human hand, which starts where the robot's gripper
+    /// would be at `robot_qpos`.
+    #[serde(default)]
+    pub embodiment: crate::hand::Embodiment,
 }
 
 fn default_qpos() -> [f64; 8] {
@@ -109,6 +113,7 @@ impl Default for SceneSpec {
         Self {
             objects: Vec::new(),
             robot_qpos: SINK_INIT_QPOS,
+            embodiment: crate::hand::Embodiment::Robot,
         }
     }
 }

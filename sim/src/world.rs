@@ -14,6 +14,7 @@ use crate::action::Action;
 use crate::assets::SimAssets;
 use crate::controller::{ControlInfo, Controller};
 use crate::error::{Result, SimError};
+use crate::hand::{Embodiment, HandBodies, HandMotion, HandPart, Pinch};
 use crate::math::{euler_to_rotation, iso_to_pose, pose_to_iso};
 use crate::robot::physics::{insert_robot, ROBOT_GROUP, SCENE_GROUP};
 use crate::robot::RobotHandles;
@@ -51,12 +52,25 @@ pub struct StepInfo {
     pub timings: StepTimings,
 }
 
+/// Who acts in a world, with its controller.
+enum Body {
+    Robot {
+        robot: RobotHandles,
+        controller: Controller,
+    },
+    Hand {
+        bodies: HandBodies,
+        motion: HandMotion,
+        pinch: Pinch,
+    },
+}
+
 /// A running episode.
 pub struct World {
     physics: PhysicsWorld,
     fixtures: Vec<(String, ColliderHandle)>,
-    robot: RobotHandles,
-    controller: Controller,
+    body: Body,
+    base_pose: Isometry3<f64>,
     objects: Vec<ObjectInstance>,
     settings: SimSettings,
     steps: u64,
@@ -85,25 +99,45 @@ impl World {
                 "robot_qpos holds a non-finite value {v}"
             )));
         }
-        let robot = insert_robot(
-            &assets.robot,
-            settings,
-            &base_pose,
-            &scene.robot_qpos,
-            &mut physics.bodies,
-            &mut physics.colliders,
-            &mut physics.multibody_joints,
-        )?;
         let mut q0 = [0.0; 6];
         q0.copy_from_slice(&scene.robot_qpos[..6]);
-        let controller = Controller::new(
-            assets.kinematics.clone(),
-            q0,
-            assets.robot.left_finger.limits,
-            scene.robot_qpos[6]
-                > 0.5 * (assets.robot.left_finger.limits[0] + assets.robot.left_finger.limits[1]),
-            settings,
-        );
+        let finger_limits = assets.robot.left_finger.limits;
+        let open = scene.robot_qpos[6] > 0.5 * (finger_limits[0] + finger_limits[1]);
+        let body = match &scene.embodiment {
+            Embodiment::Robot => {
+                let robot = insert_robot(
+                    &assets.robot,
+                    settings,
+                    &base_pose,
+                    &scene.robot_qpos,
+                    &mut physics.bodies,
+                    &mut physics.colliders,
+                    &mut physics.multibody_joints,
+                )?;
+                let controller =
+                    Controller::new(assets.kinematics.clone(), q0, finger_limits, open, settings);
+                Body::Robot { robot, controller }
+            }
+            Embodiment::Hand(spec) => {
+                spec.validate().map_err(SimError::Scene)?;
+                // The hand starts where the robot's gripper would.
+                let start = assets.kinematics.forward(&q0);
+                let pinch = Pinch::new(open);
+                let bodies = HandBodies::insert(
+                    spec,
+                    &(base_pose * start),
+                    pinch.half_gaps(),
+                    settings.finger_friction,
+                    &mut physics.bodies,
+                    &mut physics.colliders,
+                );
+                Body::Hand {
+                    bodies,
+                    motion: HandMotion::new(start, spec, open),
+                    pinch,
+                }
+            }
+        };
 
         let mut objects = Vec::new();
         for placed in &scene.objects {
@@ -174,8 +208,8 @@ impl World {
         Ok(Self {
             physics,
             fixtures,
-            robot,
-            controller,
+            body,
+            base_pose,
             objects,
             settings: settings.clone(),
             steps: 0,
@@ -186,12 +220,41 @@ impl World {
     pub fn step(&mut self, action: &Action) -> Result<StepInfo> {
         let t0 = Instant::now();
         let measured = self.ee_pose();
-        let control = self.controller.set_action(action, &measured)?;
+        let substeps = self.settings.substeps();
+        let control = match &mut self.body {
+            Body::Robot { controller, .. } => controller.set_action(action, &measured)?,
+            Body::Hand { motion, .. } => motion.set_action(action, &measured)?,
+        };
         let t1 = Instant::now();
-        for k in 0..self.settings.substeps() {
-            let (q, qd, finger) = self.controller.substep_targets(k);
-            self.robot
-                .set_targets(&mut self.physics.multibody_joints, &q, &qd, finger);
+        for k in 0..substeps {
+            match &mut self.body {
+                Body::Robot { robot, controller } => {
+                    let (q, qd, finger) = controller.substep_targets(k);
+                    robot.set_targets(&mut self.physics.multibody_joints, &q, &qd, finger);
+                }
+                Body::Hand {
+                    bodies,
+                    motion,
+                    pinch,
+                } => {
+                    let dt = self.settings.dt();
+                    let np = &self.physics.narrow_phase;
+                    let forces = bodies.pads.map(|c| contact_force(np, c).norm() / dt);
+                    let net: Vector3<f64> = bodies
+                        .colliders
+                        .iter()
+                        .map(|c| contact_force(np, *c))
+                        .sum::<Vector3<f64>>()
+                        / dt;
+                    pinch.update(dt, motion.open(), forces);
+                    let pose = motion.substep(dt, self.base_pose.inverse_transform_vector(&net));
+                    bodies.drive(
+                        &mut self.physics.bodies,
+                        &(self.base_pose * pose),
+                        pinch.half_gaps(),
+                    );
+                }
+            }
             self.physics.step();
         }
         self.check_stable()?;
@@ -208,13 +271,16 @@ impl World {
 
     /// Advances `seconds` of simulated time holding the current targets.
     pub fn settle(&mut self, seconds: f64) -> Result<()> {
-        let hold = Action::Joints {
-            q: *self.controller.joint_target(),
-            gripper: if self.controller.gripper_open() {
-                1.0
-            } else {
-                0.0
+        let hold = match &self.body {
+            Body::Robot { controller, .. } => Action::Joints {
+                q: *controller.joint_target(),
+                gripper: if controller.gripper_open() { 1.0 } else { 0.0 },
             },
+            Body::Hand { motion, .. } => {
+                let mut a = [0.0; 7];
+                a[6] = if motion.open() { 1.0 } else { 0.0 };
+                Action::EeDelta(a)
+            }
         };
         let n = (seconds * self.settings.control_hz).round() as usize;
         for _ in 0..n {
@@ -257,30 +323,66 @@ impl World {
         &self.settings
     }
 
-    /// The controller (target pose, joint targets, kinematics).
-    pub fn controller(&self) -> &Controller {
-        &self.controller
+    /// The robot's controller (target pose, joint targets, kinematics); None for a hand.
+    pub fn controller(&self) -> Option<&Controller> {
+        match &self.body {
+            Body::Robot { controller, .. } => Some(controller),
+            Body::Hand { .. } => None,
+        }
     }
 
-    /// Robot base pose in the world.
+    /// Whether a human hand acts here instead of the robot.
+    pub fn is_hand(&self) -> bool {
+        matches!(self.body, Body::Hand { .. })
+    }
+
+    /// Robot base pose in the world (for a hand, the frame its actions are given in).
     pub fn base_pose(&self) -> &Isometry3<f64> {
-        &self.robot.base_pose
+        &self.base_pose
     }
 
-    /// Measured end-effector (`ee_gripper_link`) pose in the robot base frame.
+    /// Measured end-effector (`ee_gripper_link`, or the hand's pinch point) pose in the robot
+    /// base frame.
     pub fn ee_pose(&self) -> Isometry3<f64> {
-        self.robot.base_pose.inverse() * self.ee_world_pose()
+        self.base_pose.inverse() * self.ee_world_pose()
     }
 
-    /// Measured joint positions: six arm joints, then left and right finger.
-    pub fn joint_positions(&self) -> [f64; 8] {
-        self.robot.joint_positions(&self.physics.multibody_joints)
+    /// Measured joint positions: six arm joints, then left and right finger; None for a hand.
+    pub fn joint_positions(&self) -> Option<[f64; 8]> {
+        match &self.body {
+            Body::Robot { robot, .. } => {
+                Some(robot.joint_positions(&self.physics.multibody_joints))
+            }
+            Body::Hand { .. } => None,
+        }
     }
 
     /// Gap between the finger pads (m).
     pub fn gripper_gap(&self) -> f64 {
-        let q = self.joint_positions();
-        q[6] + q[7] - 0.022
+        match &self.body {
+            Body::Robot { robot, .. } => {
+                let q = robot.joint_positions(&self.physics.multibody_joints);
+                q[6] + q[7] - 0.022
+            }
+            Body::Hand { pinch, .. } => pinch.gap(),
+        }
+    }
+
+    fn pads(&self) -> [ColliderHandle; 2] {
+        match &self.body {
+            Body::Robot { robot, .. } => robot.pads,
+            Body::Hand { bodies, .. } => bodies.pads,
+        }
+    }
+
+    /// The hand's drawn parts, posed in the world (empty for the robot).
+    pub fn hand_parts(&self) -> Vec<HandPart> {
+        match &self.body {
+            Body::Robot { .. } => Vec::new(),
+            Body::Hand { bodies, pinch, .. } => {
+                bodies.visual_parts(&self.physics.bodies, pinch.half_gaps())
+            }
+        }
     }
 
     /// The object instances.
@@ -344,7 +446,8 @@ impl World {
                     .is_some_and(|p| p.has_any_active_contact())
             })
         };
-        Ok([touch(self.robot.pads[0]), touch(self.robot.pads[1])])
+        let [a, b] = self.pads();
+        Ok([touch(a), touch(b)])
     }
 
     /// Whether two objects touch.
@@ -361,9 +464,13 @@ impl World {
 
     /// Centre of the finger pads in the end-effector frame (m): where a grasp closes.
     pub fn pad_centre_in_ee(&self) -> Vector3<f64> {
-        let ee = self.robot.ee_world_pose(&self.physics.bodies);
+        let robot = match &self.body {
+            Body::Robot { robot, .. } => robot,
+            Body::Hand { bodies, .. } => return bodies.pad_centre(),
+        };
+        let ee = robot.ee_world_pose(&self.physics.bodies);
         let mut c = Vector3::zeros();
-        for pad in self.robot.pads {
+        for pad in robot.pads {
             let col = &self.physics.colliders[pad];
             let parent = col.parent().map(|h| *self.physics.bodies[h].position());
             let pose = parent.unwrap_or(Pose::IDENTITY)
@@ -403,27 +510,36 @@ impl World {
 
     /// Visual meshes of each robot link: (link name, [(OBJ path, scale, pose in the link)]).
     pub fn robot_visuals(&self) -> Vec<(String, Vec<crate::robot::physics::LinkVisual>)> {
-        self.robot
+        let Body::Robot { robot, .. } = &self.body else {
+            return Vec::new();
+        };
+        robot
             .link_names
             .iter()
             .cloned()
-            .zip(self.robot.link_visuals.iter().cloned())
+            .zip(robot.link_visuals.iter().cloned())
             .collect()
     }
 
     /// World pose of each robot link.
     pub fn robot_link_poses(&self) -> Vec<(String, Isometry3<f64>)> {
-        self.robot
+        let Body::Robot { robot, .. } = &self.body else {
+            return Vec::new();
+        };
+        robot
             .link_names
             .iter()
-            .zip(&self.robot.link_bodies)
+            .zip(&robot.link_bodies)
             .map(|(n, b)| (n.clone(), pose_to_iso(self.physics.bodies[*b].position())))
             .collect()
     }
 
     /// World pose of the end-effector frame (`ee_gripper_link`).
     pub fn ee_world_pose(&self) -> Isometry3<f64> {
-        self.robot.ee_world_pose(&self.physics.bodies)
+        match &self.body {
+            Body::Robot { robot, .. } => robot.ee_world_pose(&self.physics.bodies),
+            Body::Hand { bodies, .. } => bodies.pinch_pose(&self.physics.bodies),
+        }
     }
 
     /// World position of the end-effector point (`ee_gripper_link`).
@@ -443,6 +559,22 @@ impl World {
             })
             .collect()
     }
+}
+
+/// The contact force on collider `c` (N·s over the last substep, world frame): the sum over
+/// its contact pairs of the impulse pushing it out.
+fn contact_force(np: &NarrowPhase, c: ColliderHandle) -> Vector3<f64> {
+    np.contact_pairs_with(c)
+        .map(|pair| {
+            let i = pair.total_impulse();
+            let v = Vector3::new(i.x as f64, i.y as f64, i.z as f64);
+            if pair.collider1 == c {
+                -v
+            } else {
+                v
+            }
+        })
+        .sum()
 }
 
 /// Key of the floor fixture.

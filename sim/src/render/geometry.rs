@@ -1,5 +1,5 @@
-//! What there is to draw: triangle meshes of the robot's visual meshes, the fixtures and the
-//! objects, with their poses, colours and segmentation ids, read from a [`World`].
+//! What there is to draw: triangle meshes of the robot's visual meshes (or the hand's parts),
+//! the fixtures and the objects, with their poses, colours and segmentation ids, read from a [`World`].
 
 use std::hash::{Hash, Hasher};
 use std::path::PathBuf;
@@ -14,7 +14,7 @@ use crate::error::{Result, SimError};
 use crate::mesh::{Mesh, SIMPLIFY_ERROR};
 use crate::world::World;
 
-/// Segmentation id of the robot (all links).
+/// Segmentation id of the embodiment: the robot (all links) or the hand (all parts).
 pub const ROBOT_ID: u32 = 1;
 /// Segmentation id of the fixtures (counter, sink, stove, wall).
 pub const FIXTURE_ID: u32 = 2;
@@ -161,6 +161,12 @@ pub fn build_meshes(
         }
         out.push((key, object_mesh(assets, model)?));
     }
+    for part in world.hand_parts() {
+        if !have(part.key) && !out.iter().any(|(k, _)| k == part.key) {
+            let m = shape_mesh(&part.shape, &Pose::IDENTITY);
+            out.push((part.key.to_string(), m.into()));
+        }
+    }
     for (link, visuals) in world.robot_visuals() {
         let key = format!("robot/{link}");
         if have(&key) {
@@ -204,6 +210,17 @@ pub fn drawables(assets: &SimAssets, world: &World, look: &Look) -> Vec<Drawable
             key: format!("robot/{link}"),
             pose,
             colour: [0.12, 0.12, 0.13],
+            id: ROBOT_ID,
+            casts_shadow: true,
+            planar_texture: None,
+        });
+    }
+    // The hand is the embodiment, like the robot: same segmentation id.
+    for part in world.hand_parts() {
+        d.push(Drawable {
+            key: part.key.to_string(),
+            pose: part.pose,
+            colour: part.colour,
             id: ROBOT_ID,
             casts_shadow: true,
             planar_texture: None,
