@@ -6,7 +6,9 @@
 //! and compares runs ([`compare`], [`stats`]). The authoring commands ([`tasks_cmd`],
 //! [`render_cmd`]) draw tasks for their authors. It is the only crate that writes files.
 
+pub mod collect;
 pub mod compare;
+pub mod dataset;
 pub mod drive;
 pub mod observe;
 pub mod plan;

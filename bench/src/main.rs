@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+mod collect_cmd;
 mod demo;
 mod eval_cmd;
 mod vla_cmd;
@@ -29,6 +30,11 @@ enum Command {
     Compare(eval_cmd::CompareArgs),
     /// Join the outputs of `eval --shard` runs.
     Merge(eval_cmd::MergeArgs),
+    /// Record the scripted expert's demonstrations (robot or human hand) as a LeRobot dataset.
+    Collect(collect_cmd::CollectArgs),
+    /// Look at a collected dataset: info, contact sheet, GIF.
+    #[command(subcommand)]
+    Dataset(collect_cmd::DatasetCmd),
     /// Tables for one or several runs side by side.
     Report(eval_cmd::ReportArgs),
     /// Pick an object from the counter and put it on the plate or in the sink, and report.
@@ -74,6 +80,8 @@ fn main() -> Result<()> {
         Command::Compare(args) => eval_cmd::compare(&args),
         Command::Merge(args) => eval_cmd::merge(&args),
         Command::Report(args) => eval_cmd::report(&args),
+        Command::Collect(args) => collect_cmd::run(&args),
+        Command::Dataset(cmd) => collect_cmd::dataset(&cmd),
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),
         Command::Render(args) => render_cmd::run(&args),

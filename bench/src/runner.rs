@@ -281,6 +281,7 @@ fn failed_row(task: &Task, spec: &PolicySpec, seed: u64, trial: u32, msg: &str) 
     let o = TrialOutcome {
         trial,
         seed: sinkbench_tasks::trial_seed(seed, &task.id, task.version, trial),
+        instruction: String::new(),
         score: sinkbench_tasks::TrialScore {
             score: 0.0,
             success: false,

@@ -17,6 +17,7 @@ use sinkbench_policies::reasoning_score::{
     score_step, score_trial, StepReasoningScore, StepTruth, TrialReasoningScore,
 };
 use sinkbench_policies::{EpisodeInfo, FrameTruth, Policy};
+use sinkbench_sim::hand::{Embodiment, HandEntry, HandSpec};
 use sinkbench_sim::render::{Backend, Camera, Overlay, RenderOptions, RenderPool};
 use sinkbench_sim::{Action, SimAssets, SimSettings, World};
 use sinkbench_tasks::{sample_episode, Scorer, Task, TrialScore};
@@ -36,11 +37,55 @@ pub enum RenderMode {
     Never,
 }
 
+/// Who acts in a run's trials.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum EmbodimentKind {
+    /// The WidowX 250 S.
+    #[default]
+    Robot,
+    /// A human hand, its look and motion style drawn from the trial seed ([`hand_spec`]).
+    Hand,
+}
+
+/// The hand of trial seed `seed`: skin tone, sleeve colour, the side it enters from, and
+/// its path's curvature, drawn from their own stream of the seed (the layout's draws are not
+/// disturbed).
+pub fn hand_spec(seed: u64) -> HandSpec {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x68616e64); // "hand"
+                                                                             // Skin tones from light to dark (sRGB), blended between two neighbours.
+    const SKIN: [[f64; 3]; 5] = [
+        [0.93, 0.76, 0.65],
+        [0.85, 0.64, 0.50],
+        [0.72, 0.52, 0.38],
+        [0.55, 0.37, 0.25],
+        [0.36, 0.24, 0.17],
+    ];
+    let k = rng.random_range(0..SKIN.len() - 1);
+    let t: f64 = rng.random();
+    let skin = std::array::from_fn(|i| SKIN[k][i] * (1.0 - t) + SKIN[k + 1][i] * t);
+    let sleeve = std::array::from_fn(|_| rng.random_range(0.08..0.75));
+    let entry = [HandEntry::Front, HandEntry::Left, HandEntry::Right][rng.random_range(0..3)];
+    HandSpec {
+        skin,
+        sleeve,
+        entry,
+        wobble: rng.random_range(0.006..0.018),
+        wobble_phase: std::array::from_fn(|_| rng.random_range(0.0..std::f64::consts::TAU)),
+        lag: rng.random_range(0.04..0.06),
+    }
+}
+
 /// What every trial of a run shares.
 #[derive(Clone, Debug)]
 pub struct TrialConfig {
     /// Physics settings.
     pub settings: SimSettings,
+    /// Who acts: the robot, or a human hand for action-free demonstrations.
+    pub embodiment: EmbodimentKind,
     /// Rendering.
     pub render: RenderMode,
     /// Graphics backend.
@@ -64,6 +109,7 @@ impl Default for TrialConfig {
     fn default() -> Self {
         Self {
             settings: SimSettings::default(),
+            embodiment: EmbodimentKind::Robot,
             render: RenderMode::Auto,
             backend: Backend::Auto,
             shadows: true,
@@ -83,6 +129,9 @@ pub struct StepRecord {
     pub step: u32,
     /// The action sent.
     pub action: [f64; 7],
+    /// The end-effector (or hand pinch) state the policy saw: base-frame position (m),
+    /// Bridge roll, pitch, yaw (rad), gripper opening (1 open, 0 closed).
+    pub state: [f64; 7],
     /// Raw reasoning text.
     pub text: Option<String>,
     /// The parsed chain.
@@ -158,6 +207,8 @@ pub struct TrialOutcome {
     pub trial: u32,
     /// Trial seed.
     pub seed: u64,
+    /// The instruction the policy was given.
+    pub instruction: String,
     /// The score.
     pub score: TrialScore,
     /// Control steps taken.
@@ -184,13 +235,17 @@ pub fn run_trial(
     policy: &mut dyn Policy,
 ) -> Result<TrialOutcome> {
     let t0 = Instant::now();
-    let ep = sample_episode(task, assets, run_seed, trial)?;
+    let mut ep = sample_episode(task, assets, run_seed, trial)?;
+    if config.embodiment == EmbodimentKind::Hand {
+        ep.scene.embodiment = Embodiment::Hand(hand_spec(ep.seed));
+    }
     let mut world = World::build(assets, &ep.scene, &config.settings)?;
     world.settle(0.4)?;
     let plan = task_plan(task, assets, &world)?;
     let mut out = TrialOutcome {
         trial,
         seed: ep.seed,
+        instruction: ep.instruction.clone(),
         score: Scorer::new(task, &world)?.finish(),
         steps: 0,
         termination: Termination::MaxSteps,
@@ -354,6 +409,7 @@ fn trial_loop(
                 out.records.push(StepRecord {
                     step,
                     action: answer.action,
+                    state: state_vector(&obs.proprio),
                     text,
                     reasoning: parsed.map(|p| p.reasoning).or(answer.reasoning.clone()),
                     truth,
@@ -401,6 +457,13 @@ fn trial_loop(
         r.executed_move = Some(l.describe());
     }
     Ok(())
+}
+
+/// A proprio state as the dataset's 7 numbers: position, Bridge Euler angles, gripper.
+pub fn state_vector(p: &sinkbench_policies::Proprio) -> [f64; 7] {
+    let t = p.ee_pose.translation.vector;
+    let (r, pi, y) = p.ee_pose.rotation.euler_angles();
+    [t.x, t.y, t.z, r, pi, y, p.gripper]
 }
 
 fn state_of(world: &World) -> (nalgebra::Isometry3<f64>, f64) {

@@ -1,0 +1,451 @@
+//! `sinkbench collect`: demonstrations for training, as LeRobot datasets.
+//!
+//! The scripted expert runs every task of the suites with the robot or the human hand; only
+//! successful trials are kept, as teleoperated datasets keep only successful demonstrations.
+//! A task gets trials 0, 1, 2... until it has `--episodes-per-task` successes or has used
+//! [`CollectOptions::max_attempts`] trials, so the kept set depends only on the trials'
+//! outcomes, never on `--jobs`.
+//!
+//! Resumable: each finished trial is staged (its parquet file, written atomically, then a line
+//! in `staging/ledger.jsonl`), and a rerun skips every trial in the ledger. When all tasks are
+//! done, the staged episodes are written into the dataset in task and trial order with their
+//! indices ([`crate::dataset::write`]), and staging is removed.
+//!
+//! Hand episodes are labelled as RAD labels human video: no action; GRIPPER POSITION is the
+//! pixel between the fingertips and MOVE the primitive of the tracked hand's 3-D motion, both
+//! with optional tracking noise. Robot episodes get MOVE from the executed motion too (ECoT's
+//! rule on proprioception), so the two label the same way.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::{Isometry3, Translation3};
+use rand::SeedableRng;
+use rand_distr_free::gaussian;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sinkbench_policies::ecot::{format_chain, label_primitives};
+use sinkbench_policies::expert::ExpertPolicy;
+use sinkbench_policies::geometry::euler_to_rotation;
+use sinkbench_sim::SimAssets;
+use sinkbench_tasks::Task;
+
+use crate::dataset::stats::episode_stats;
+use crate::dataset::write::{episode_batch, episode_path, write_meta, write_parquet};
+use crate::dataset::{read, DatasetKind, Episode, EpisodeMeta, FrameRow, IMAGE_SIDE};
+use crate::runner::select_tasks;
+use crate::trial::{run_trial, EmbodimentKind, RenderMode, StepRecord, TrialConfig, TrialOutcome};
+
+/// Gaussian draws without another dependency: Box-Muller on the seeded stream.
+mod rand_distr_free {
+    use rand::Rng;
+
+    /// One standard normal draw.
+    pub fn gaussian(rng: &mut impl Rng) -> f64 {
+        let u: f64 = rng.random_range(f64::EPSILON..1.0);
+        let v: f64 = rng.random();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// What a collection is: everything that decides its episodes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollectOptions {
+    /// The suites whose tasks are demonstrated.
+    pub suites: Vec<PathBuf>,
+    /// Task-id globs (empty: every task).
+    pub tasks: Vec<String>,
+    /// Robot or hand.
+    pub embodiment: EmbodimentKind,
+    /// Successful episodes wanted per task.
+    pub episodes_per_task: u32,
+    /// Most trials run per task.
+    pub max_attempts: u32,
+    /// The run seed trial seeds derive from (keep it apart from evaluation seeds).
+    pub seed: u64,
+    /// Tracking noise on the gripper pixel (pixels, standard deviation).
+    pub track_noise_px: f64,
+    /// Tracking noise on the 3-D positions MOVE is labelled from (m, standard deviation).
+    pub track_noise_m: f64,
+}
+
+/// One finished trial, as the ledger records it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct LedgerLine {
+    task: String,
+    trial: u32,
+    seed: u64,
+    kept: bool,
+    frames: usize,
+    score: f64,
+    reason: String,
+}
+
+/// Per-task counts of a collection.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TaskCount {
+    /// Episodes kept.
+    pub kept: usize,
+    /// Trials dropped (failed).
+    pub dropped: usize,
+    /// Frames kept.
+    pub frames: usize,
+}
+
+/// What a collection produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct CollectSummary {
+    /// Per task id.
+    pub tasks: BTreeMap<String, TaskCount>,
+    /// Episodes in the dataset.
+    pub episodes: usize,
+    /// Frames in the dataset.
+    pub frames: usize,
+    /// Trials run by this invocation (not counting resumed ones).
+    pub trials_run: usize,
+}
+
+fn staged_path(out: &Path, task: &str, trial: u32) -> PathBuf {
+    out.join("staging")
+        .join(task)
+        .join(format!("trial_{trial:05}.parquet"))
+}
+
+fn read_ledger(path: &Path) -> Result<Vec<LedgerLine>> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(Vec::new());
+    };
+    // A line cut by an interruption is dropped; its trial runs again.
+    Ok(text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect())
+}
+
+/// Runs (or resumes) a collection into `out`.
+pub fn collect(
+    opts: &CollectOptions,
+    assets: &SimAssets,
+    jobs: usize,
+    out: &Path,
+) -> Result<CollectSummary> {
+    let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let opts_path = out.join("collect.json");
+    if let Ok(text) = std::fs::read_to_string(&opts_path) {
+        let before: CollectOptions = serde_json::from_str(&text)
+            .with_context(|| format!("parsing {}", opts_path.display()))?;
+        if before != *opts {
+            bail!(
+                "{} holds a collection with other settings ({})\nhint: rerun with the same options to resume it, or choose another --out",
+                out.display(),
+                opts_path.display()
+            );
+        }
+        if out.join("meta/info.json").exists() && !out.join("staging").exists() {
+            return summarize(out, &tasks, 0);
+        }
+    } else {
+        if out.join("meta/info.json").exists() {
+            bail!(
+                "{} already holds a dataset\nhint: choose another --out",
+                out.display()
+            );
+        }
+        std::fs::write(&opts_path, serde_json::to_string_pretty(opts)? + "\n")?;
+    }
+    let ledger_path = out.join("staging/ledger.jsonl");
+    std::fs::create_dir_all(out.join("staging"))?;
+    let mut ledger = read_ledger(&ledger_path)?;
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&ledger_path)?;
+    // Drop a partial last line before appending after it.
+    let text = std::fs::read_to_string(&ledger_path)?;
+    if !text.is_empty() && !text.ends_with('\n') {
+        let keep = text.rfind('\n').map_or(0, |i| i + 1);
+        std::fs::write(&ledger_path, &text[..keep])?;
+    }
+    let writer = Mutex::new(file);
+    let config = TrialConfig {
+        embodiment: opts.embodiment,
+        render: RenderMode::Always,
+        keep_steps: true,
+        keep_images: true,
+        ..Default::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()?;
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} trials  {msg}  [{elapsed_precise} < {eta_precise}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut trials_run = 0;
+    loop {
+        // Each round asks every short task for as many more trials as it lacks successes.
+        let mut todo: Vec<(usize, u32)> = Vec::new();
+        for (t, task) in tasks.iter().enumerate() {
+            let lines: Vec<&LedgerLine> = ledger.iter().filter(|l| l.task == task.id).collect();
+            let kept = lines.iter().filter(|l| l.kept).count() as u32;
+            let next = lines.iter().map(|l| l.trial + 1).max().unwrap_or(0);
+            let want = opts.episodes_per_task.saturating_sub(kept);
+            let room = opts.max_attempts.saturating_sub(next);
+            todo.extend((next..next + want.min(room)).map(|k| (t, k)));
+        }
+        if todo.is_empty() {
+            break;
+        }
+        bar.inc_length(todo.len() as u64);
+        let done: Vec<Result<LedgerLine>> = pool.install(|| {
+            todo.par_iter()
+                .map(|&(t, k)| -> Result<LedgerLine> {
+                    let task = &tasks[t];
+                    let mut policy = ExpertPolicy::default();
+                    let line = match run_trial(task, assets, &config, opts.seed, k, &mut policy) {
+                        Ok(o) => {
+                            let kept = o.score.success && !o.termination.is_failure();
+                            if kept {
+                                let ep = episode_of(task, &o, opts)?;
+                                let batch = episode_batch(kind(opts), &ep, 0, 0, 0)?;
+                                write_parquet(&staged_path(out, &task.id, k), &batch)?;
+                            }
+                            LedgerLine {
+                                task: task.id.clone(),
+                                trial: k,
+                                seed: o.seed,
+                                kept,
+                                frames: if kept { o.records.len() } else { 0 },
+                                score: o.score.score,
+                                reason: o.termination.reason(),
+                            }
+                        }
+                        Err(e) => LedgerLine {
+                            task: task.id.clone(),
+                            trial: k,
+                            seed: 0,
+                            kept: false,
+                            frames: 0,
+                            score: 0.0,
+                            reason: format!("episode error: {e:#}"),
+                        },
+                    };
+                    if let Ok(mut f) = writer.lock() {
+                        writeln!(f, "{}", serde_json::to_string(&line)?)?;
+                        f.flush()?;
+                    }
+                    bar.inc(1);
+                    Ok(line)
+                })
+                .collect()
+        });
+        for d in done {
+            ledger.push(d?);
+            trials_run += 1;
+        }
+        let kept = ledger.iter().filter(|l| l.kept).count();
+        bar.set_message(format!("{kept} kept, {} dropped", ledger.len() - kept));
+    }
+    bar.finish_and_clear();
+    finalize(opts, &tasks, &ledger, out)?;
+    summarize(out, &tasks, trials_run)
+}
+
+fn kind(opts: &CollectOptions) -> DatasetKind {
+    match opts.embodiment {
+        EmbodimentKind::Robot => DatasetKind::Robot,
+        EmbodimentKind::Hand => DatasetKind::Hand,
+    }
+}
+
+/// Writes the dataset from the staged episodes, then removes staging.
+fn finalize(
+    opts: &CollectOptions,
+    tasks: &[Task],
+    ledger: &[LedgerLine],
+    out: &Path,
+) -> Result<()> {
+    let kind = kind(opts);
+    let mut instructions: Vec<String> = Vec::new();
+    let mut metas = Vec::new();
+    let mut stats = Vec::new();
+    let mut first = 0usize;
+    for task in tasks {
+        let mut kept: Vec<&LedgerLine> = ledger
+            .iter()
+            .filter(|l| l.task == task.id && l.kept)
+            .collect();
+        kept.sort_by_key(|l| l.trial);
+        for l in kept.into_iter().take(opts.episodes_per_task as usize) {
+            let ep = read::read_episode(&staged_path(out, &task.id, l.trial))?;
+            let instruction = ep
+                .frames
+                .first()
+                .map(|f| f.instruction.clone())
+                .unwrap_or_default();
+            let task_index = match instructions.iter().position(|i| *i == instruction) {
+                Some(i) => i,
+                None => {
+                    instructions.push(instruction.clone());
+                    instructions.len() - 1
+                }
+            };
+            let index = metas.len();
+            let batch = episode_batch(kind, &ep, index as i64, task_index as i64, first as i64)?;
+            write_parquet(&out.join(episode_path(index)), &batch)?;
+            stats.push(episode_stats(kind, &ep, index, task_index, first)?);
+            metas.push(EpisodeMeta {
+                episode_index: index,
+                tasks: vec![instruction],
+                length: ep.frames.len(),
+                sinkbench_task: task.id.clone(),
+                trial: l.trial,
+                seed: l.seed,
+            });
+            first += ep.frames.len();
+        }
+    }
+    write_meta(out, kind, &instructions, &metas, &stats)?;
+    // The ledger stays (the summary reads it); the staged episodes go.
+    let ledger_text = std::fs::read_to_string(out.join("staging/ledger.jsonl"))?;
+    std::fs::write(out.join("meta/collection_ledger.jsonl"), ledger_text)?;
+    std::fs::remove_dir_all(out.join("staging"))?;
+    Ok(())
+}
+
+fn summarize(out: &Path, tasks: &[Task], trials_run: usize) -> Result<CollectSummary> {
+    let ledger = read_ledger(&out.join("meta/collection_ledger.jsonl"))?;
+    let ds = read::Dataset::open(out)?;
+    let mut per: BTreeMap<String, TaskCount> = tasks
+        .iter()
+        .map(|t| (t.id.clone(), TaskCount::default()))
+        .collect();
+    for e in &ds.episodes {
+        let c = per.entry(e.sinkbench_task.clone()).or_default();
+        c.kept += 1;
+        c.frames += e.length;
+    }
+    for l in ledger.iter().filter(|l| !l.kept) {
+        per.entry(l.task.clone()).or_default().dropped += 1;
+    }
+    Ok(CollectSummary {
+        tasks: per,
+        episodes: ds.episodes.len(),
+        frames: ds.frames(),
+        trials_run,
+    })
+}
+
+/// A kept trial as an episode: each step's image, state, action and relabelled chain.
+pub fn episode_of(task: &Task, o: &TrialOutcome, opts: &CollectOptions) -> Result<Episode> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed ^ 0x747261636b); // "track"
+    let noise_m = opts.track_noise_m;
+    let noise_px = opts.track_noise_px;
+    // The tracked states: the true ones, with tracking noise on the position.
+    let states: Vec<[f64; 7]> = o
+        .records
+        .iter()
+        .map(|r| {
+            let mut s = r.state;
+            if noise_m > 0.0 {
+                for v in &mut s[..3] {
+                    *v += noise_m * gaussian(&mut rng);
+                }
+            }
+            s
+        })
+        .collect();
+    let mut poses: Vec<(Isometry3<f64>, f64)> = states
+        .iter()
+        .map(|s| {
+            (
+                Isometry3::from_parts(
+                    Translation3::new(s[0], s[1], s[2]),
+                    euler_to_rotation(s[3], s[4], s[5]),
+                ),
+                s[6],
+            )
+        })
+        .collect();
+    if let Some(last) = poses.last().copied() {
+        poses.push(last);
+    }
+    let moves = label_primitives(&poses);
+    let hand = opts.embodiment == EmbodimentKind::Hand;
+    let mut frames = Vec::new();
+    for (k, r) in o.records.iter().enumerate() {
+        frames.push(frame_of(
+            task,
+            &o.instruction,
+            r,
+            &states[k],
+            &moves[k].describe(),
+            hand,
+            noise_px,
+            &mut rng,
+        )?);
+    }
+    Ok(Episode {
+        task_id: task.id.clone(),
+        trial: o.trial,
+        seed: o.seed,
+        frames,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn frame_of(
+    task: &Task,
+    instruction: &str,
+    r: &StepRecord,
+    state: &[f64; 7],
+    movement: &str,
+    hand: bool,
+    noise_px: f64,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<FrameRow> {
+    let Some(rgb) = &r.image else {
+        bail!("task `{}` step {}: no image kept", task.id, r.step);
+    };
+    let img = image::RgbImage::from_raw(IMAGE_SIDE, IMAGE_SIDE, rgb.clone()).ok_or_else(|| {
+        anyhow::anyhow!("step {}: image is not {IMAGE_SIDE}x{IMAGE_SIDE}", r.step)
+    })?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    let mut chain = r.reasoning.clone().unwrap_or_default();
+    let mut px = r.truth.as_ref().and_then(|t| t.gripper);
+    if let (Some(p), true) = (px.as_mut(), noise_px > 0.0) {
+        for c in p.iter_mut() {
+            *c = (*c as f64 + noise_px * gaussian(rng))
+                .round()
+                .clamp(0.0, 255.0) as i32;
+        }
+    }
+    chain.gripper = px.map(|p| vec![p]);
+    chain.movement = Some(movement.to_string());
+    let boxes: Vec<serde_json::Value> = chain
+        .visible_objects
+        .iter()
+        .flatten()
+        .map(|b| serde_json::json!({"name": b.name, "bbox": b.bbox}))
+        .collect();
+    Ok(FrameRow {
+        image_png: png,
+        state: state.map(|v| v as f32),
+        action: (!hand).then(|| r.action.map(|v| v as f32)),
+        instruction: instruction.to_string(),
+        reasoning: format_chain(&chain),
+        gripper_px: px.unwrap_or([-1, -1]),
+        bboxes: serde_json::Value::Array(boxes).to_string(),
+        movement: movement.to_string(),
+        subtask: chain.subtask.clone().unwrap_or_default(),
+    })
+}

@@ -1,0 +1,168 @@
+//! `sinkbench collect`: the command line of [`sinkbench_bench::collect`].
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use sinkbench_bench::collect::{collect, CollectOptions};
+use sinkbench_bench::trial::EmbodimentKind;
+use sinkbench_sim::SimAssets;
+
+/// Options of `collect`.
+#[derive(Args, Debug, Clone)]
+pub struct CollectArgs {
+    /// Task suite files (YAML); several may be given.
+    #[arg(long, required = true, num_args = 1..)]
+    pub suite: Vec<PathBuf>,
+    /// Only tasks whose id matches one of these globs.
+    #[arg(long)]
+    pub tasks: Vec<String>,
+    /// Who demonstrates: the robot (with actions) or a human hand (action-free).
+    #[arg(long, value_enum, default_value = "robot")]
+    pub embodiment: EmbodimentKind,
+    /// Successful episodes kept per task.
+    #[arg(long, default_value_t = 10)]
+    pub episodes_per_task: u32,
+    /// Most trials run per task (default: twice the episodes wanted, plus 2).
+    #[arg(long)]
+    pub max_attempts: Option<u32>,
+    /// Run seed of the trials' layouts. Keep it apart from evaluation seeds (0, 1, 2...).
+    #[arg(long, default_value_t = 1000)]
+    pub seed: u64,
+    /// Trials at once.
+    #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+    pub jobs: usize,
+    /// Tracking noise on the gripper pixel (standard deviation, pixels of the 256 frame).
+    #[arg(long, default_value_t = 0.0)]
+    pub track_noise_px: f64,
+    /// Tracking noise on the 3-D hand positions MOVE is labelled from (standard deviation, m).
+    #[arg(long, default_value_t = 0.0)]
+    pub track_noise_m: f64,
+    /// The dataset folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs the collection and prints its summary.
+pub fn run(args: &CollectArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.track_noise_px.is_finite() && args.track_noise_px >= 0.0,
+        "--track-noise-px must be a non-negative number"
+    );
+    anyhow::ensure!(
+        args.track_noise_m.is_finite() && args.track_noise_m >= 0.0,
+        "--track-noise-m must be a non-negative number"
+    );
+    let assets = SimAssets::load_default().context("loading assets")?;
+    let opts = CollectOptions {
+        suites: args.suite.clone(),
+        tasks: args.tasks.clone(),
+        embodiment: args.embodiment,
+        episodes_per_task: args.episodes_per_task,
+        max_attempts: args.max_attempts.unwrap_or(2 * args.episodes_per_task + 2),
+        seed: args.seed,
+        track_noise_px: args.track_noise_px,
+        track_noise_m: args.track_noise_m,
+    };
+    let t0 = std::time::Instant::now();
+    let s = collect(&opts, &assets, args.jobs, &args.out)?;
+    let secs = t0.elapsed().as_secs_f64();
+    println!(
+        "{:<40} {:>5} {:>8} {:>7}",
+        "task", "kept", "dropped", "frames"
+    );
+    for (id, c) in &s.tasks {
+        println!("{id:<40} {:>5} {:>8} {:>7}", c.kept, c.dropped, c.frames);
+    }
+    println!(
+        "{} episodes, {} frames in {}; {} trials run in {secs:.0} s ({:.1} trials/min)",
+        s.episodes,
+        s.frames,
+        args.out.display(),
+        s.trials_run,
+        s.trials_run as f64 / secs * 60.0
+    );
+    Ok(())
+}
+
+/// `sinkbench dataset ...`: looking at a collected dataset.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum DatasetCmd {
+    /// Episodes, frames and instructions of a dataset.
+    Info {
+        /// The dataset folder.
+        dir: PathBuf,
+    },
+    /// A contact sheet: episodes as rows, evenly spaced frames across, gripper pixel marked.
+    Sheet {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Episode indices (default: the first four).
+        #[arg(long, value_delimiter = ',')]
+        episodes: Vec<usize>,
+        /// Frames per row.
+        #[arg(long, default_value_t = 6)]
+        frames: u32,
+        /// Tile side (pixels).
+        #[arg(long, default_value_t = 160)]
+        tile: u32,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// One episode as an animated GIF with its labels.
+    Gif {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Episode index.
+        #[arg(long, default_value_t = 0)]
+        episode: usize,
+        /// The GIF to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Runs a dataset command.
+pub fn dataset(cmd: &DatasetCmd) -> Result<()> {
+    use sinkbench_bench::dataset::{read::Dataset, view};
+    match cmd {
+        DatasetCmd::Info { dir } => {
+            let ds = Dataset::open(dir)?;
+            println!(
+                "{}: {} ({}), {} episodes, {} frames, {} instructions",
+                dir.display(),
+                ds.kind.robot_type(),
+                ds.info["codebase_version"].as_str().unwrap_or("?"),
+                ds.episodes.len(),
+                ds.frames(),
+                ds.tasks.len()
+            );
+            for t in &ds.tasks {
+                println!("  {t}");
+            }
+        }
+        DatasetCmd::Sheet {
+            dir,
+            episodes,
+            frames,
+            tile,
+            out,
+        } => {
+            let ds = Dataset::open(dir)?;
+            let eps: Vec<usize> = if episodes.is_empty() {
+                (0..ds.episodes.len().min(4)).collect()
+            } else {
+                episodes.clone()
+            };
+            view::sheet(&ds, &eps, *frames, *tile)?.save(out)?;
+            println!("wrote {}", out.display());
+        }
+        DatasetCmd::Gif { dir, episode, out } => {
+            let ds = Dataset::open(dir)?;
+            view::write_gif(&ds, *episode, out)?;
+            println!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}
