@@ -107,6 +107,32 @@ pub struct CollectSummary {
     pub frames: usize,
     /// Trials run by this invocation (not counting resumed ones).
     pub trials_run: usize,
+    /// Whether the dataset is written (false: trials remain, rerun to resume).
+    pub complete: bool,
+}
+
+/// The counts so far of a collection that has trials left.
+fn partial_summary(tasks: &[Task], ledger: &[LedgerLine], trials_run: usize) -> CollectSummary {
+    let mut per: BTreeMap<String, TaskCount> = tasks
+        .iter()
+        .map(|t| (t.id.clone(), TaskCount::default()))
+        .collect();
+    for l in ledger {
+        let c = per.entry(l.task.clone()).or_default();
+        if l.kept {
+            c.kept += 1;
+            c.frames += l.frames;
+        } else {
+            c.dropped += 1;
+        }
+    }
+    CollectSummary {
+        episodes: per.values().map(|c| c.kept).sum(),
+        frames: per.values().map(|c| c.frames).sum(),
+        tasks: per,
+        trials_run,
+        complete: false,
+    }
 }
 
 fn staged_path(out: &Path, task: &str, trial: u32) -> PathBuf {
@@ -126,11 +152,14 @@ fn read_ledger(path: &Path) -> Result<Vec<LedgerLine>> {
         .collect())
 }
 
-/// Runs (or resumes) a collection into `out`.
+/// Runs (or resumes) a collection into `out`, running at most `budget` trials in this call
+/// when one is given (a collection spread over several sittings); the dataset is written
+/// once every task is done.
 pub fn collect(
     opts: &CollectOptions,
     assets: &SimAssets,
     jobs: usize,
+    budget: Option<usize>,
     out: &Path,
 ) -> Result<CollectSummary> {
     let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
@@ -203,6 +232,14 @@ pub fn collect(
         }
         if todo.is_empty() {
             break;
+        }
+        if let Some(b) = budget {
+            let left = b.saturating_sub(trials_run);
+            if left == 0 {
+                bar.finish_and_clear();
+                return Ok(partial_summary(&tasks, &ledger, trials_run));
+            }
+            todo.truncate(left);
         }
         bar.inc_length(todo.len() as u64);
         let done: Vec<Result<LedgerLine>> = pool.install(|| {
@@ -314,9 +351,16 @@ fn finalize(
         }
     }
     write_meta(out, kind, &instructions, &metas, &stats)?;
-    // The ledger stays (the summary reads it); the staged episodes go.
-    let ledger_text = std::fs::read_to_string(out.join("staging/ledger.jsonl"))?;
-    std::fs::write(out.join("meta/collection_ledger.jsonl"), ledger_text)?;
+    // The ledger stays, in task and trial order (the summary reads it); staging goes.
+    let order = |id: &str| tasks.iter().position(|t| t.id == id).unwrap_or(usize::MAX);
+    let mut lines: Vec<&LedgerLine> = ledger.iter().collect();
+    lines.sort_by_key(|l| (order(&l.task), l.trial));
+    let mut text = String::new();
+    for l in lines {
+        text.push_str(&serde_json::to_string(l)?);
+        text.push('\n');
+    }
+    std::fs::write(out.join("meta/collection_ledger.jsonl"), text)?;
     std::fs::remove_dir_all(out.join("staging"))?;
     Ok(())
 }
@@ -341,6 +385,7 @@ fn summarize(out: &Path, tasks: &[Task], trials_run: usize) -> Result<CollectSum
         episodes: ds.episodes.len(),
         frames: ds.frames(),
         trials_run,
+        complete: true,
     })
 }
 

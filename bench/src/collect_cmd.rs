@@ -38,6 +38,10 @@ pub struct CollectArgs {
     /// Tracking noise on the 3-D hand positions MOVE is labelled from (standard deviation, m).
     #[arg(long, default_value_t = 0.0)]
     pub track_noise_m: f64,
+    /// Stop after this many trials (rerun the same command to resume); the dataset is written
+    /// when every task is done.
+    #[arg(long)]
+    pub max_trials: Option<usize>,
     /// The dataset folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -65,7 +69,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         track_noise_m: args.track_noise_m,
     };
     let t0 = std::time::Instant::now();
-    let s = collect(&opts, &assets, args.jobs, &args.out)?;
+    let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;
     let secs = t0.elapsed().as_secs_f64();
     println!(
         "{:<40} {:>5} {:>8} {:>7}",
@@ -73,6 +77,9 @@ pub fn run(args: &CollectArgs) -> Result<()> {
     );
     for (id, c) in &s.tasks {
         println!("{id:<40} {:>5} {:>8} {:>7}", c.kept, c.dropped, c.frames);
+    }
+    if !s.complete {
+        println!("stopped after --max-trials; rerun the same command to resume");
     }
     println!(
         "{} episodes, {} frames in {}; {} trials run in {secs:.0} s ({:.1} trials/min)",

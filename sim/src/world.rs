@@ -56,7 +56,7 @@ pub struct StepInfo {
 enum Body {
     Robot {
         robot: RobotHandles,
-        controller: Controller,
+        controller: Box<Controller>,
     },
     Hand {
         bodies: HandBodies,
@@ -116,7 +116,10 @@ impl World {
                 )?;
                 let controller =
                     Controller::new(assets.kinematics.clone(), q0, finger_limits, open, settings);
-                Body::Robot { robot, controller }
+                Body::Robot {
+                    robot,
+                    controller: Box::new(controller),
+                }
             }
             Embodiment::Hand(spec) => {
                 spec.validate().map_err(SimError::Scene)?;

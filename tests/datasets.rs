@@ -1,0 +1,168 @@
+//! `sinkbench collect`: robot and hand datasets in LeRobot's layout, read back by pyarrow (as
+//! Python loaders read them) and by the project's reader; the same seed gives the same bytes
+//! on any number of jobs, and an interrupted collection resumes to the same dataset.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::assets;
+use sinkbench_bench::collect::{collect, CollectOptions};
+use sinkbench_bench::dataset::read::Dataset;
+use sinkbench_bench::dataset::DatasetKind;
+use sinkbench_bench::trial::EmbodimentKind;
+use sinkbench_policies::ecot::parse_chain;
+
+fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
+    CollectOptions {
+        suites: vec![PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tasks/train/robot.yaml")],
+        tasks: tasks.iter().map(|t| t.to_string()).collect(),
+        embodiment,
+        episodes_per_task: 2,
+        max_attempts: 4,
+        seed: 1000,
+        track_noise_px: 1.5,
+        track_noise_m: 0.002,
+    }
+}
+
+fn out(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sinkbench-datasets-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Every file under `root`, with its bytes, sorted by path.
+fn files(root: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Fails naming the files that differ between two folders.
+fn assert_same(a: &Path, b: &Path, what: &str) {
+    let (fa, fb) = (files(a), files(b));
+    let names = |f: &[(PathBuf, Vec<u8>)]| f.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&fa), names(&fb), "{what}: other files");
+    let differ: Vec<_> = fa
+        .iter()
+        .zip(&fb)
+        .filter(|(x, y)| x.1 != y.1)
+        .map(|(x, _)| x.0.display().to_string())
+        .collect();
+    assert!(differ.is_empty(), "{what}: {differ:?} differ");
+}
+
+fn pyarrow_check(dir: &Path, kind: &str) {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/python/check_dataset.py");
+    let o = Command::new("python3")
+        .arg(&script)
+        .arg(dir)
+        .arg(kind)
+        .output()
+        .expect("python3 runs (scripts/test.sh installs pyarrow)");
+    assert!(
+        o.status.success() && String::from_utf8_lossy(&o.stdout).trim() == "ok",
+        "pyarrow check failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn a_robot_dataset_reads_back_is_deterministic_and_resumes_to_the_same_bytes() {
+    let opts = options(
+        EmbodimentKind::Robot,
+        &["train_pick_up_carrot", "train_put_salt_on_plate"],
+    );
+    let a = out("robot-a");
+    let s = collect(&opts, assets(), 2, None, &a).unwrap();
+    assert!(s.complete);
+    assert_eq!(s.episodes, 4, "{s:?}");
+    pyarrow_check(&a, "robot");
+
+    let ds = Dataset::open(&a).unwrap();
+    assert_eq!(ds.kind, DatasetKind::Robot);
+    assert_eq!(ds.tasks.len(), 2);
+    let carrot = ds
+        .episodes
+        .iter()
+        .position(|e| e.sinkbench_task == "train_pick_up_carrot")
+        .unwrap();
+    let ep = ds.episode(carrot).unwrap();
+    assert_eq!(ep.task_id, "train_pick_up_carrot");
+    assert_eq!(ep.frames.len(), ds.episodes[0].length);
+    for f in &ep.frames {
+        assert!(f.action.is_some());
+        let chain = parse_chain(&f.reasoning).reasoning;
+        assert_eq!(chain.movement.as_deref(), Some(f.movement.as_str()));
+        if f.gripper_px != [-1, -1] {
+            assert_eq!(chain.gripper, Some(vec![f.gripper_px]));
+        }
+    }
+    // The expert closes its gripper and lifts: the actions say so.
+    assert!(ep.frames.iter().any(|f| f.action.unwrap()[6] == 0.0));
+    assert!(ep.frames.iter().any(|f| f.action.unwrap()[2] > 0.005));
+
+    // Interrupted after one trial on one job, then resumed: the same bytes.
+    let b = out("robot-b");
+    let first = collect(&opts, assets(), 1, Some(1), &b).unwrap();
+    assert!(!first.complete && first.trials_run == 1);
+    assert!(!b.join("meta/info.json").exists());
+    let rest = collect(&opts, assets(), 1, None, &b).unwrap();
+    assert!(rest.complete);
+    assert_eq!(rest.trials_run + 1, s.trials_run);
+    assert_same(&a, &b, "the resumed collection on 1 job");
+    // Run again: nothing to do, nothing changed.
+    let again = collect(&opts, assets(), 2, None, &b).unwrap();
+    assert_eq!(again.trials_run, 0);
+    assert_same(&a, &b, "a collection run again");
+    // Other settings on the same folder are refused, not mixed in.
+    let mut other = opts.clone();
+    other.seed = 7;
+    let err = collect(&other, assets(), 1, None, &b).unwrap_err();
+    assert!(format!("{err:#}").contains("other settings"), "{err:#}");
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn a_hand_dataset_has_no_actions_and_labels_from_the_tracked_hand() {
+    let opts = options(EmbodimentKind::Hand, &["train_put_potato_on_towel"]);
+    let d = out("hand");
+    let s = collect(&opts, assets(), 2, None, &d).unwrap();
+    assert!(s.complete && s.episodes == 2, "{s:?}");
+    pyarrow_check(&d, "hand");
+    let ds = Dataset::open(&d).unwrap();
+    assert_eq!(ds.kind, DatasetKind::Hand);
+    assert!(ds.info["features"].get("action").is_none());
+    let ep = ds.episode(1).unwrap();
+    assert!(ep.frames.iter().all(|f| f.action.is_none()));
+    // The pinch closes on the potato and the hand rises: the tracked state shows both, and
+    // MOVE says so somewhere.
+    assert!(ep.frames.iter().any(|f| f.state[6] < 0.9));
+    assert!(ep.frames.iter().any(|f| f.movement.contains("up")));
+    assert!(
+        ep.frames
+            .iter()
+            .filter(|f| f.gripper_px != [-1, -1])
+            .count()
+            > ep.frames.len() / 2
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
