@@ -73,6 +73,41 @@ fn sorted_lines(path: &Path) -> Vec<String> {
 }
 
 #[test]
+fn shards_of_a_custom_suite_merge_in_its_work_order() {
+    let zero = PolicySpec::new("zero", None, &[], 30.0).unwrap();
+    let whole = tmp("merge-whole");
+    evaluate(&options(whole.clone(), 2, 3), &zero, assets()).unwrap();
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let out = tmp(&format!("merge-shard{i}"));
+            let mut o = options(out.clone(), 1, 3);
+            o.shard = Some((i, 2));
+            evaluate(&o, &zero, assets()).unwrap();
+            out
+        })
+        .collect();
+    let merged = tmp("merge-merged");
+    let n = sinkbench_bench::merge::merge_runs(&merged, &shards, &[], assets()).unwrap();
+    assert_eq!(n, read_rows(&whole.join("trials.csv")).unwrap().len());
+    assert_eq!(timeless(&merged), timeless(&whole), "merged rows out of work order");
+    // The fixture's tasks are in no default suite: without the manifest, no order is known.
+    let tasks: Vec<String> = read_rows(&merged.join("trials.csv"))
+        .unwrap()
+        .iter()
+        .map(|r| r.task.clone())
+        .collect();
+    let mut firsts: Vec<&String> = Vec::new();
+    for t in &tasks {
+        if firsts.last() != Some(&t) {
+            firsts.push(t);
+        }
+    }
+    assert!(firsts.len() > 1, "one task only: the test shows nothing");
+    let distinct: std::collections::BTreeSet<_> = firsts.iter().collect();
+    assert_eq!(distinct.len(), firsts.len(), "a task's trials are split: {firsts:?}");
+}
+
+#[test]
 fn results_are_identical_for_any_number_of_jobs() {
     let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
     let (a, b) = (tmp("jobs1"), tmp("jobs2"));

@@ -344,6 +344,7 @@ fn finalize(
                 tasks: vec![instruction],
                 length: ep.frames.len(),
                 sinkbench_task: task.id.clone(),
+                axis: task.axis.as_str().to_string(),
                 trial: l.trial,
                 seed: l.seed,
             });

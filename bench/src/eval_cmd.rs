@@ -8,9 +8,9 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use sinkbench_bench::compare::{compare_runs, render, Verdict};
 use sinkbench_bench::policy_spec::{ModelSettings, PolicySpec};
-use sinkbench_bench::results::rows::{read_rows, write_rows, TrialRow};
+use sinkbench_bench::results::rows::{read_rows, TrialRow};
 use sinkbench_bench::results::{plots, summary};
-use sinkbench_bench::runner::{evaluate, select_tasks, sort_in_work_order, EvalOptions};
+use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_policies::prismatic::VlaOptions;
 use sinkbench_sim::render::{Backend, Overlay};
@@ -109,37 +109,18 @@ pub struct EvalArgs {
     pub no_shadows: bool,
 }
 
+/// `eval` as clap parses it, for [`EvalArgs::default`].
+#[derive(clap::Parser)]
+struct EvalOnly {
+    #[command(flatten)]
+    args: EvalArgs,
+}
+
 impl Default for EvalArgs {
+    /// Clap's defaults: the one source of every default above.
     fn default() -> Self {
-        Self {
-            suites: Vec::new(),
-            tasks: Vec::new(),
-            policy: "scripted".into(),
-            checkpoint: None,
-            device: "cpu".into(),
-            unnorm_key: "bridge_orig".into(),
-            freeze_every: None,
-            max_new_tokens: None,
-            batch: 1,
-            batch_wait_ms: None,
-            replan_every: None,
-            urls: Vec::new(),
-            timeout: 30.0,
-            trials: 10,
-            seed: 0,
-            jobs: None,
-            out: None,
-            // The main job with no arguments finishes (or leaves alone) its previous run.
-            resume: true,
-            shard: None,
-            no_steps: false,
-            save_images: false,
-            video: false,
-            render: RenderMode::Auto,
-            backend: Backend::Auto,
-            visual_matching: false,
-            no_shadows: false,
-        }
+        use clap::Parser;
+        EvalOnly::parse_from(["eval"]).args
     }
 }
 
@@ -324,49 +305,9 @@ pub struct MergeArgs {
 /// Joins shard outputs into one run.
 pub fn merge(args: &MergeArgs) -> Result<()> {
     let assets = SimAssets::load_default()?;
-    let mut rows: Vec<TrialRow> = Vec::new();
-    let mut steps = String::new();
-    for s in &args.shards {
-        for r in read_rows(&s.join("trials.csv"))? {
-            match rows.iter().find(|x| x.key() == r.key()) {
-                Some(x) if x.seed != r.seed || x.policy != r.policy => bail!(
-                    "{} trial {} differs between shards (seed or policy)",
-                    r.task,
-                    r.trial
-                ),
-                Some(_) => {}
-                None => rows.push(r),
-            }
-        }
-        if let Ok(t) = std::fs::read_to_string(s.join("steps.jsonl")) {
-            steps.push_str(&t);
-        }
-    }
-    if rows.is_empty() {
-        bail!("no trials in {} shards", args.shards.len());
-    }
-    let tasks = select_tasks(&default_suites(), &[], &assets)?;
-    sort_in_work_order(&mut rows, &tasks);
-    std::fs::create_dir_all(&args.out)?;
-    write_rows(&args.out.join("trials.csv"), &rows)?;
-    if !steps.is_empty() {
-        std::fs::write(args.out.join("steps.jsonl"), steps)?;
-    }
-    summary::write(&args.out, &rows, &tasks)?;
-    if let Some(first) = args.shards.first() {
-        if let Ok(m) = std::fs::read_to_string(first.join("manifest.json")) {
-            let mut v: serde_json::Value = serde_json::from_str(&m)?;
-            v["shard"] = serde_json::json!(format!("merged from {}", args.shards.len()));
-            v["n_trials"] = serde_json::json!(rows.len());
-            std::fs::write(
-                args.out.join("manifest.json"),
-                serde_json::to_string_pretty(&v)?,
-            )?;
-        }
-    }
+    let n = sinkbench_bench::merge::merge_runs(&args.out, &args.shards, &default_suites(), &assets)?;
     println!(
-        "merged {} trials from {} shards into {}",
-        rows.len(),
+        "merged {n} trials from {} shards into {}",
         args.shards.len(),
         args.out.display()
     );

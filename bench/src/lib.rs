@@ -10,6 +10,7 @@ pub mod collect;
 pub mod compare;
 pub mod dataset;
 pub mod drive;
+pub mod merge;
 pub mod observe;
 pub mod plan;
 pub mod policy_spec;

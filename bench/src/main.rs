@@ -72,10 +72,12 @@ fn main() -> Result<()> {
     sinkbench_sim::render::keep_freed_memory();
     private_runtime_dir();
     let cli = Cli::parse();
-    match cli
-        .command
-        .unwrap_or(Command::Eval(eval_cmd::EvalArgs::default()))
-    {
+    // The main job with no arguments finishes (or leaves alone) its previous run.
+    let main_job = eval_cmd::EvalArgs {
+        resume: true,
+        ..Default::default()
+    };
+    match cli.command.unwrap_or(Command::Eval(main_job)) {
         Command::Eval(args) => eval_cmd::run(&args),
         Command::Compare(args) => eval_cmd::compare(&args),
         Command::Merge(args) => eval_cmd::merge(&args),

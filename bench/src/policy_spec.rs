@@ -60,19 +60,66 @@ struct InProcess {
     hash: String,
 }
 
+/// The policies the command line knows, parsed once from `--policy`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PolicyKind {
+    /// The scripted expert.
+    Scripted,
+    /// Always the zero action.
+    Zero,
+    /// Uniform random actions.
+    Random,
+    /// A recorded steps.jsonl played back.
+    Replay,
+    /// A policy server (OpenVLA's deploy.py over HTTP, or openpi over websockets).
+    Remote,
+    /// An OpenVLA-family checkpoint in process, with its preset.
+    InProcess(Preset),
+}
+
 /// Policy names the command line knows.
 pub const POLICIES: &[&str] = &[
     "scripted", "zero", "random", "replay", "remote", "openvla", "ecot", "ecot-gt", "rad",
 ];
 
+impl std::str::FromStr for PolicyKind {
+    type Err = anyhow::Error;
+
+    fn from_str(name: &str) -> Result<Self> {
+        Ok(match name {
+            "scripted" => PolicyKind::Scripted,
+            "zero" => PolicyKind::Zero,
+            "random" => PolicyKind::Random,
+            "replay" => PolicyKind::Replay,
+            "remote" => PolicyKind::Remote,
+            other => match Preset::from_name(other) {
+                Some(p) => PolicyKind::InProcess(p),
+                None => bail!(
+                    "unknown policy `{other}`\nhint: policies are {}",
+                    POLICIES.join(", ")
+                ),
+            },
+        })
+    }
+}
+
+/// What a policy needs loaded once for all its trials.
+#[derive(Clone)]
+enum Loaded {
+    Scripted,
+    Zero,
+    Random,
+    Replay(Arc<ReplayPolicy>),
+    Remote(Arc<RemoteClient>),
+    OpenPi(Arc<OpenPiClient>),
+    InProcess(InProcess),
+}
+
 /// A policy as the command line names it; builds fresh instances.
 #[derive(Clone)]
 pub struct PolicySpec {
     name: String,
-    replay: Option<Arc<ReplayPolicy>>,
-    remote: Option<Arc<RemoteClient>>,
-    openpi: Option<Arc<OpenPiClient>>,
-    vla: Option<InProcess>,
+    loaded: Loaded,
     /// The policies' id, known once the spec is built (every trial row carries it).
     id: Option<PolicyId>,
 }
@@ -102,21 +149,15 @@ impl PolicySpec {
         timeout_s: f64,
         model: &ModelSettings,
     ) -> Result<Self> {
-        let mut spec = PolicySpec {
-            name: name.to_string(),
-            replay: None,
-            remote: None,
-            openpi: None,
-            vla: None,
-            id: None,
-        };
-        match name {
-            "scripted" | "zero" | "random" => {}
-            "replay" => {
+        let loaded = match name.parse::<PolicyKind>()? {
+            PolicyKind::Scripted => Loaded::Scripted,
+            PolicyKind::Zero => Loaded::Zero,
+            PolicyKind::Random => Loaded::Random,
+            PolicyKind::Replay => {
                 let path = checkpoint.context("--policy replay needs --checkpoint FILE.jsonl")?;
-                spec.replay = Some(Arc::new(ReplayPolicy::load(path)?));
+                Loaded::Replay(Arc::new(ReplayPolicy::load(path)?))
             }
-            "remote" => {
+            PolicyKind::Remote => {
                 let timeout = std::time::Duration::from_secs_f64(timeout_s);
                 let ws = urls.iter().filter(|u| u.starts_with("ws://")).count();
                 if ws > 0 && ws < urls.len() {
@@ -131,7 +172,7 @@ impl PolicySpec {
                             ..Default::default()
                         },
                     )?;
-                    spec.openpi = Some(Arc::new(client));
+                    Loaded::OpenPi(Arc::new(client))
                 } else {
                     let client = RemoteClient::new(
                         urls.to_vec(),
@@ -140,10 +181,10 @@ impl PolicySpec {
                             ..Default::default()
                         },
                     )?;
-                    spec.remote = Some(Arc::new(client));
+                    Loaded::Remote(Arc::new(client))
                 }
             }
-            "openvla" | "ecot" | "ecot-gt" | "rad" => {
+            PolicyKind::InProcess(preset) => {
                 let dir = checkpoint.with_context(|| {
                     format!(
                         "--policy {name} needs --checkpoint DIR, a Hugging Face checkpoint folder\n\
@@ -158,7 +199,6 @@ impl PolicySpec {
                 );
                 let hash =
                     checkpoint_hash(dir).with_context(|| format!("hashing {}", dir.display()))?;
-                let preset = Preset::from_name(name).expect("listed above");
                 // Check the options (the unnorm key) once, here, rather than in every trial.
                 VlaPolicy::new(loaded.clone(), preset, model.vla.clone(), hash.clone())
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -166,46 +206,43 @@ impl PolicySpec {
                     let wait = model.batch_wait.unwrap_or(DEFAULT_WAIT);
                     Arc::new(Batcher::new(loaded.clone(), model.batch, wait))
                 });
-                spec.vla = Some(InProcess {
+                Loaded::InProcess(InProcess {
                     model: loaded,
                     batcher,
                     preset,
                     options: model.vla.clone(),
                     hash,
-                });
+                })
             }
-            other => bail!(
-                "unknown policy `{other}`\nhint: policies are {}",
-                POLICIES.join(", ")
-            ),
-        }
+        };
+        let mut spec = PolicySpec {
+            name: name.to_string(),
+            loaded,
+            id: None,
+        };
         spec.id = Some(spec.build().id());
         Ok(spec)
     }
 
     /// A fresh instance for one trial.
     pub fn build(&self) -> Box<dyn Policy> {
-        match self.name.as_str() {
-            "zero" => Box::new(ZeroPolicy),
-            "random" => Box::new(RandomPolicy::default()),
-            "replay" => Box::new(self.replay.as_deref().cloned().expect("checked in new")),
-            "remote" => match &self.openpi {
-                Some(c) => Box::new(OpenPiPolicy::new(c.clone())),
-                None => Box::new(RemotePolicy::new(
-                    self.remote.clone().expect("checked in new"),
-                )),
-            },
-            "openvla" | "ecot" | "ecot-gt" | "rad" => {
-                let v = self.vla.as_ref().expect("loaded in new");
+        match &self.loaded {
+            Loaded::Scripted => Box::new(ExpertPolicy::default()),
+            Loaded::Zero => Box::new(ZeroPolicy),
+            Loaded::Random => Box::new(RandomPolicy::default()),
+            Loaded::Replay(r) => Box::new(r.as_ref().clone()),
+            Loaded::OpenPi(c) => Box::new(OpenPiPolicy::new(c.clone())),
+            Loaded::Remote(c) => Box::new(RemotePolicy::new(c.clone())),
+            Loaded::InProcess(v) => {
+                // The options were checked when the spec was made: the same call cannot fail.
                 let policy =
                     VlaPolicy::new(v.model.clone(), v.preset, v.options.clone(), v.hash.clone())
-                        .expect("checked in new");
+                        .expect("the options were checked when the spec was built");
                 match &v.batcher {
                     Some(b) => Box::new(policy.batched(b.clone())),
                     None => Box::new(policy),
                 }
             }
-            _ => Box::new(ExpertPolicy::default()),
         }
     }
 

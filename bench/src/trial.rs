@@ -9,7 +9,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use serde::Serialize;
 use sinkbench_policies::ecot::{format_chain, label_primitives, parse_chain, Reasoning};
 use sinkbench_policies::expert::{SubtaskTracker, TaskPlan};
@@ -386,7 +386,6 @@ fn trial_loop(
         world
             .step(&Action::EeDelta(answer.action))
             .map_err(|e| sim_err(&e))?;
-        check_physics(world).map_err(|e| sim_err(&e))?;
         out.timings.sim += t.elapsed().as_secs_f64();
         out.steps = step + 1;
         states.push(state_of(world));
@@ -469,20 +468,4 @@ pub fn state_vector(p: &sinkbench_policies::Proprio) -> [f64; 7] {
 fn state_of(world: &World) -> (nalgebra::Isometry3<f64>, f64) {
     let p = observe::proprio(world);
     (p.ee_pose, p.gripper)
-}
-
-/// Fails on a physics blow-up: a non-finite or runaway object.
-fn check_physics(world: &World) -> Result<()> {
-    for o in world.objects() {
-        let p = world.object_pose(&o.name)?.translation.vector;
-        let v = world.object_speed(&o.name)?;
-        if !p.iter().all(|c| c.is_finite()) || !v.is_finite() || v > 20.0 || p.norm() > 10.0 {
-            return Err(anyhow!(
-                "physics blow-up: `{}` at {:?} moving {v:.1} m/s",
-                o.name,
-                p.as_slice()
-            ));
-        }
-    }
-    Ok(())
 }

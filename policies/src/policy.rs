@@ -100,9 +100,4 @@ pub trait Policy: Send {
 
     /// The next step.
     fn act(&mut self, obs: &Observation) -> Result<Step>;
-
-    /// Several observations of the same episode at once; defaults to a loop over [`Policy::act`].
-    fn act_batch(&mut self, obs: &[Observation]) -> Result<Vec<Step>> {
-        obs.iter().map(|o| self.act(o)).collect()
-    }
 }

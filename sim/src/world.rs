@@ -21,6 +21,12 @@ use crate::robot::RobotHandles;
 use crate::scene::*;
 use crate::settings::SimSettings;
 
+/// Fastest a body may move before the step counts as a physics blow-up (m/s): no toy or link
+/// of the arm comes near it in a sound step.
+pub const MAX_SPEED: f64 = 20.0;
+/// Furthest a body may be from the world's origin before the step counts as a blow-up (m).
+pub const MAX_DISTANCE: f64 = 10.0;
+
 /// An object instance in the world.
 #[derive(Clone, Debug)]
 pub struct ObjectInstance {
@@ -292,18 +298,30 @@ impl World {
         Ok(())
     }
 
+    /// The one blow-up check: a body with a non-finite state, faster than [`MAX_SPEED`] or
+    /// further than [`MAX_DISTANCE`] from the world's origin fails the step, naming the object
+    /// when it is one.
     fn check_stable(&self) -> Result<()> {
-        for (_, b) in self.physics.bodies.iter() {
+        for (h, b) in self.physics.bodies.iter() {
             let p = b.translation();
             let v = b.linvel();
+            let what = || {
+                self.objects
+                    .iter()
+                    .find(|o| o.body == h)
+                    .map_or_else(|| "a body".to_string(), |o| format!("`{}`", o.name))
+            };
             if !(p.is_finite() && v.is_finite()) {
-                return Err(SimError::Unstable(
-                    "a body has a non-finite position or velocity".into(),
-                ));
-            }
-            if p.length() > 10.0 || v.length() > 50.0 {
                 return Err(SimError::Unstable(format!(
-                    "a body left the scene (position {p:?}, speed {} m/s)",
+                    "{} has a non-finite position or velocity",
+                    what()
+                )));
+            }
+            if p.length() as f64 > MAX_DISTANCE || v.length() as f64 > MAX_SPEED {
+                return Err(SimError::Unstable(format!(
+                    "{} at {:?} moving {:.1} m/s",
+                    what(),
+                    [p.x, p.y, p.z],
                     v.length()
                 )));
             }

@@ -42,6 +42,7 @@ if kind == "robot":
 index = 0
 for ep in episodes:
     e = ep["episode_index"]
+    assert ep["axis"] in ("compositional", "new_object", "new_scene"), ep
     path = root / info["data_path"].format(episode_chunk=e // info["chunks_size"], episode_index=e)
     t = pq.read_table(path)
     names = set(t.schema.names)

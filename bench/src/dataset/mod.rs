@@ -102,6 +102,9 @@ pub struct EpisodeMeta {
     pub length: usize,
     /// The sinkbench task id.
     pub sinkbench_task: String,
+    /// The task's generalization axis (`compositional`, `new_object`, `new_scene`): how
+    /// RAD-A selects one axis's human videos.
+    pub axis: String,
     /// The trial index it was collected as.
     pub trial: u32,
     /// The trial seed.

@@ -35,7 +35,9 @@ pub struct Manifest {
     pub trials: u32,
     /// Shard `i/n`, if sharded.
     pub shard: Option<String>,
-    /// Tasks and their versions.
+    /// The suite files the tasks came from, in load order (`merge` orders rows by them).
+    pub suites: Vec<std::path::PathBuf>,
+    /// Tasks and their versions, in work order.
     pub tasks: Vec<TaskEntry>,
     /// Start time (RFC 3339).
     pub started: String,
@@ -97,6 +99,13 @@ impl Manifest {
             seed: opts.seed,
             trials: opts.trials,
             shard: opts.shard.map(|(i, n)| format!("{i}/{n}")),
+            suites: tasks.iter().fold(Vec::new(), |mut v, t| {
+                let p = t.path.canonicalize().unwrap_or_else(|_| t.path.clone());
+                if !v.contains(&p) {
+                    v.push(p);
+                }
+                v
+            }),
             tasks: tasks
                 .iter()
                 .map(|t| TaskEntry {
