@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use nalgebra::Vector3;
-use sinkbench_bench::drive;
+use sinkbench_bench::expert::drive;
 use sinkbench_policies::expert::motion::{PickPlaceGoal, Stage};
 use sinkbench_sim::World;
 

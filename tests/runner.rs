@@ -89,7 +89,11 @@ fn shards_of_a_custom_suite_merge_in_its_work_order() {
     let merged = tmp("merge-merged");
     let n = sinkbench_bench::merge::merge_runs(&merged, &shards, &[], assets()).unwrap();
     assert_eq!(n, read_rows(&whole.join("trials.csv")).unwrap().len());
-    assert_eq!(timeless(&merged), timeless(&whole), "merged rows out of work order");
+    assert_eq!(
+        timeless(&merged),
+        timeless(&whole),
+        "merged rows out of work order"
+    );
     // The fixture's tasks are in no default suite: without the manifest, no order is known.
     let tasks: Vec<String> = read_rows(&merged.join("trials.csv"))
         .unwrap()
@@ -104,7 +108,11 @@ fn shards_of_a_custom_suite_merge_in_its_work_order() {
     }
     assert!(firsts.len() > 1, "one task only: the test shows nothing");
     let distinct: std::collections::BTreeSet<_> = firsts.iter().collect();
-    assert_eq!(distinct.len(), firsts.len(), "a task's trials are split: {firsts:?}");
+    assert_eq!(
+        distinct.len(),
+        firsts.len(),
+        "a task's trials are split: {firsts:?}"
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use common::assets;
 use nalgebra::Vector3;
-use sinkbench_bench::drive;
+use sinkbench_bench::expert::drive;
 use sinkbench_policies::expert::motion::{PickPlaceGoal, Stage};
 use sinkbench_sim::math::top_down;
 use sinkbench_sim::scene::COUNTER_HEIGHT;

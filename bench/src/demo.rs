@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use sinkbench_bench::drive;
+use sinkbench_bench::expert::drive;
 use sinkbench_policies::expert::motion::PickPlaceGoal;
 use sinkbench_sim::scene::{SINK_BASIN_CENTER, SINK_RIM};
 use sinkbench_sim::{PlacedObject, SceneSpec, SimAssets, SimSettings, World};

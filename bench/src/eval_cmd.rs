@@ -305,7 +305,8 @@ pub struct MergeArgs {
 /// Joins shard outputs into one run.
 pub fn merge(args: &MergeArgs) -> Result<()> {
     let assets = SimAssets::load_default()?;
-    let n = sinkbench_bench::merge::merge_runs(&args.out, &args.shards, &default_suites(), &assets)?;
+    let n =
+        sinkbench_bench::merge::merge_runs(&args.out, &args.shards, &default_suites(), &assets)?;
     println!(
         "merged {n} trials from {} shards into {}",
         args.shards.len(),

@@ -9,10 +9,9 @@
 pub mod collect;
 pub mod compare;
 pub mod dataset;
-pub mod drive;
+pub mod expert;
 pub mod merge;
 pub mod observe;
-pub mod plan;
 pub mod policy_spec;
 pub mod render_cmd;
 pub mod results;

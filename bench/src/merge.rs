@@ -21,7 +21,11 @@ fn manifest_suites(run: &Path) -> Result<Option<(Vec<PathBuf>, Vec<String>)>> {
         .with_context(|| format!("parsing {}", run.join("manifest.json").display()))?;
     let suites: Vec<PathBuf> = v["suites"]
         .as_array()
-        .map(|a| a.iter().filter_map(|s| s.as_str().map(PathBuf::from)).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(|s| s.as_str().map(PathBuf::from))
+                .collect()
+        })
         .unwrap_or_default();
     let ids: Vec<String> = v["tasks"]
         .as_array()

@@ -3,10 +3,8 @@
 //! both the simulator's and the policies' types.
 
 use anyhow::Result;
-use sinkbench_policies::expert::GraspHint;
 use sinkbench_policies::observation::{ObjectState, TruthBox};
 use sinkbench_policies::{CameraImage, FrameTruth, Observation, Privileged, Proprio};
-use sinkbench_sim::assets::ObjectModel;
 use sinkbench_sim::render::{Annotations, Camera, Frame, OBJECT_ID0};
 use sinkbench_sim::{SimAssets, World};
 use sinkbench_tasks::spec::ExtraCamera;
@@ -49,17 +47,6 @@ pub fn label(assets: &SimAssets, id: &str) -> String {
         .get(id)
         .map(|e| e.name.trim_start_matches("the ").to_string())
         .unwrap_or_else(|_| id.replace('_', " "))
-}
-
-/// The catalog's grasp hint in the policies' terms.
-pub fn grasp_hint(model: &ObjectModel) -> Option<GraspHint> {
-    model.grasp().map(|g| GraspHint {
-        point: g.point,
-        yaw: g.yaw,
-        width: g.width,
-        rest: g.rest,
-        turn_step: g.turn_step,
-    })
 }
 
 /// The renderer's truth in ECoT's 256x256 frame.

@@ -22,8 +22,8 @@ use sinkbench_sim::render::{Backend, Camera, Overlay, RenderOptions, RenderPool}
 use sinkbench_sim::{Action, SimAssets, SimSettings, World};
 use sinkbench_tasks::{sample_episode, Scorer, Task, TrialScore};
 
+use crate::expert::plan::task_plan;
 use crate::observe;
-use crate::plan::task_plan;
 
 /// How frames are rendered for policies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]

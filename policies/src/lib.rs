@@ -13,6 +13,8 @@
 //! - [`prismatic`]: OpenVLA-family checkpoints (ECoT, ECoT-GT, RAD) run in-process with candle.
 //! - [`remote`]: clients for policy servers (OpenVLA's deploy.py protocol).
 //! - [`reasoning_score`]: scores of a chain against the ground truth.
+//! - [`task`]: the task as a privileged policy is told it (plan, grasps, subtask kinds), shared
+//!   by the interface, the expert and the scores.
 
 pub mod ecot;
 pub mod error;
@@ -25,6 +27,7 @@ pub mod policy;
 pub mod prismatic;
 pub mod reasoning_score;
 pub mod remote;
+pub mod task;
 
 pub use ecot::Reasoning;
 pub use error::PolicyError;

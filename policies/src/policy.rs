@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::ecot::Reasoning;
 use crate::error::Result;
-use crate::expert::TaskPlan;
 use crate::observation::Observation;
+use crate::task::TaskPlan;
 
 /// A policy's stable identity, written into every result row.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]

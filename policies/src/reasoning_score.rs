@@ -11,8 +11,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ecot::{NamedBox, Parsed, Primitive};
-use crate::expert::SubtaskKind;
 use crate::observation::{FrameTruth, TruthBox};
+use crate::task::SubtaskKind;
 
 /// IoU at which a box counts as found.
 pub const IOU_THRESHOLD: f64 = 0.5;

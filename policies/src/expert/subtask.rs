@@ -9,59 +9,9 @@ use std::collections::BTreeMap;
 
 use crate::observation::Observation;
 
-use super::plan::{release_point, Destination, TaskPlan};
-
-/// Kinds of subtask, in the order a pick and place goes through them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum SubtaskKind {
-    /// Move the open gripper to the object.
-    Reach,
-    /// Close on it.
-    Grasp,
-    /// Lift it (and hold it, for a pick).
-    Lift,
-    /// Carry it to the destination.
-    Carry,
-    /// Lower it onto or into the destination.
-    Place,
-    /// Open the gripper.
-    Release,
-    /// Move away.
-    Retreat,
-    /// Nothing left to do.
-    Done,
-}
-
-impl SubtaskKind {
-    /// Reads the kind from free text by its verb; None when no verb is recognised.
-    pub fn parse(text: &str) -> Option<SubtaskKind> {
-        let t = text.to_lowercase();
-        let words: Vec<&str> = t
-            .split(|c: char| !c.is_alphanumeric())
-            .filter(|w| !w.is_empty())
-            .collect();
-        let first = |ws: &[&str]| words.iter().position(|w| ws.contains(w));
-        // The earliest verb decides ("move to the bowl and pick it up" is a reach).
-        let table: [(&[&str], SubtaskKind); 8] = [
-            (&["approach", "reach", "go"], SubtaskKind::Reach),
-            (&["grasp", "grab", "pick", "close"], SubtaskKind::Grasp),
-            (&["lift", "raise", "hold"], SubtaskKind::Lift),
-            (&["move", "carry", "bring", "transport"], SubtaskKind::Carry),
-            (
-                &["place", "put", "lower", "set", "drop"],
-                SubtaskKind::Place,
-            ),
-            (&["release", "open", "let"], SubtaskKind::Release),
-            (&["retreat", "withdraw", "away"], SubtaskKind::Retreat),
-            (&["done", "finished", "complete", "stop"], SubtaskKind::Done),
-        ];
-        table
-            .iter()
-            .filter_map(|(ws, k)| first(ws).map(|i| (i, *k)))
-            .min_by_key(|(i, _)| *i)
-            .map(|(_, k)| k)
-    }
-}
+use super::plan::release_point;
+pub use crate::task::SubtaskKind;
+use crate::task::{Destination, TaskPlan};
 
 /// Tracks the plan's progress from the state alone.
 #[derive(Clone, Debug, Default)]

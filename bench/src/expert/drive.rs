@@ -5,7 +5,8 @@ use anyhow::{anyhow, Result};
 use sinkbench_policies::expert::motion::{PickPlace, PickPlaceGoal, View};
 use sinkbench_sim::{Action, SimAssets, World};
 
-use crate::observe::{grasp_hint, privileged, proprio};
+use super::grasp_hint;
+use crate::observe::{privileged, proprio};
 
 /// A pick and place of `goal.object` planned for `world`.
 /// The goal's obstacles are the world's fixtures, whatever the caller set.

@@ -12,7 +12,8 @@ use sinkbench_sim::{SimAssets, World};
 use sinkbench_tasks::spec::Predicate;
 use sinkbench_tasks::Task;
 
-use crate::observe::{grasp_hint, label};
+use super::grasp_hint;
+use crate::observe::label;
 
 /// The expert's plan for `task` in `world`.
 pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskPlan> {
