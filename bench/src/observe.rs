@@ -9,14 +9,11 @@ use sinkbench_sim::render::{Annotations, Camera, Frame, OBJECT_ID0};
 use sinkbench_sim::{SimAssets, World};
 use sinkbench_tasks::spec::ExtraCamera;
 
-/// Finger-pad gap when fully open (m): the WidowX's 0.037 m per finger, pads 0.011 m in.
-const OPEN_GAP: f64 = 0.052;
-
 /// The robot's own state.
 pub fn proprio(world: &World) -> Proprio {
     Proprio {
         ee_pose: world.ee_pose(),
-        gripper: (world.gripper_gap() / OPEN_GAP).clamp(0.0, 1.0),
+        gripper: (world.gripper_gap() / world.gripper_geometry().open_gap()).clamp(0.0, 1.0),
     }
 }
 

@@ -89,6 +89,9 @@ pub struct TaskPlan {
     /// Fixture boxes `[x0, y0, z0, x1, y1, z1]` (world): the sink's parts and the rest, which
     /// open fingers must clear.
     pub obstacles: Vec<[f64; 6]>,
+    /// Distance of an open finger's centre from the grasp point (m): the gripper's geometry,
+    /// derived from its URDF by the simulator.
+    pub finger_reach: f64,
 }
 
 impl TaskPlan {

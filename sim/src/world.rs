@@ -17,7 +17,7 @@ use crate::error::{Result, SimError};
 use crate::hand::{Embodiment, HandBodies, HandMotion, HandPart, Pinch};
 use crate::math::{euler_to_rotation, iso_to_pose, pose_to_iso};
 use crate::robot::physics::{insert_robot, ROBOT_GROUP, SCENE_GROUP};
-use crate::robot::RobotHandles;
+use crate::robot::{GripperGeometry, RobotHandles};
 use crate::scene::*;
 use crate::settings::SimSettings;
 
@@ -76,6 +76,7 @@ pub struct World {
     physics: PhysicsWorld,
     fixtures: Vec<(String, ColliderHandle)>,
     body: Body,
+    gripper: GripperGeometry,
     base_pose: Isometry3<f64>,
     objects: Vec<ObjectInstance>,
     settings: SimSettings,
@@ -131,7 +132,7 @@ impl World {
                 spec.validate().map_err(SimError::Scene)?;
                 // The hand starts where the robot's gripper would.
                 let start = assets.kinematics.forward(&q0);
-                let pinch = Pinch::new(open);
+                let pinch = Pinch::new(open, GripperGeometry::from_description(&assets.robot).open_gap());
                 let bodies = HandBodies::insert(
                     spec,
                     &(base_pose * start),
@@ -218,6 +219,7 @@ impl World {
             physics,
             fixtures,
             body,
+            gripper: GripperGeometry::from_description(&assets.robot),
             base_pose,
             objects,
             settings: settings.clone(),
@@ -378,12 +380,17 @@ impl World {
         }
     }
 
+    /// The gripper's geometry (the hand's pinch opens as wide).
+    pub fn gripper_geometry(&self) -> &GripperGeometry {
+        &self.gripper
+    }
+
     /// Gap between the finger pads (m).
     pub fn gripper_gap(&self) -> f64 {
         match &self.body {
             Body::Robot { robot, .. } => {
                 let q = robot.joint_positions(&self.physics.multibody_joints);
-                q[6] + q[7] - 0.022
+                self.gripper.gap(q[6], q[7])
             }
             Body::Hand { pinch, .. } => pinch.gap(),
         }

@@ -2,7 +2,7 @@
 //! `sinkbench sim-demo` and the physics tests use to move a toy by contact and friction alone.
 
 use anyhow::{anyhow, Result};
-use sinkbench_policies::expert::motion::{PickPlace, PickPlaceGoal, View};
+use sinkbench_policies::expert::motion::{MotionParams, PickPlace, PickPlaceGoal, View};
 use sinkbench_sim::{Action, SimAssets, World};
 
 use super::grasp_hint;
@@ -23,7 +23,16 @@ pub fn pick_place(world: &World, assets: &SimAssets, mut goal: PickPlaceGoal) ->
             inst.id
         )
     })?;
-    Ok(PickPlace::new(grasp, world.settings().control_hz, goal)?)
+    let params = MotionParams {
+        finger_reach: world.gripper_geometry().finger_reach(),
+        ..Default::default()
+    };
+    Ok(PickPlace::with_params(
+        grasp,
+        world.settings().control_hz,
+        goal,
+        params,
+    )?)
 }
 
 /// The driver's next action in `world`, or None when it is done.

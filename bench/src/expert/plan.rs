@@ -89,6 +89,7 @@ pub fn task_plan(task: &Task, assets: &SimAssets, world: &World) -> Result<TaskP
             footprint(STOVE_POSITION, STOVE_SIZE),
         ],
         obstacles: world.fixture_aabbs(),
+        finger_reach: world.gripper_geometry().finger_reach(),
     })
 }
 

@@ -93,7 +93,11 @@ impl ExpertPolicy {
                     obstacles.push([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]);
                     clearance = clearance.max(hi.z + CARRY_MARGIN);
                 }
-                self.current = Some(PickPlace::new(
+                let params = motion::MotionParams {
+                    finger_reach: plan.finger_reach,
+                    ..Default::default()
+                };
+                self.current = Some(PickPlace::with_params(
                     grasp,
                     self.control_hz,
                     PickPlaceGoal {
@@ -104,6 +108,7 @@ impl ExpertPolicy {
                         clearance,
                         obstacles,
                     },
+                    params,
                 )?);
             }
             let Some(pp) = self.current.as_mut() else {

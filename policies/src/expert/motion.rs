@@ -39,84 +39,131 @@ impl View<'_> {
     }
 }
 
-/// Height of the fingertips below `ee_gripper_link` plus a clearance over the support (m):
-/// the fingertip is 15.6 mm beyond the end-effector point, and stops 3.4 mm above the surface.
-const MIN_EE_HEIGHT_OVER_SUPPORT: f64 = 0.019;
-/// Largest height of an object's top above the end-effector point that the gripper body clears
-/// (m): the finger pads end 27.4 mm above `ee_gripper_link`, where the gripper bar begins.
-const MAX_TOP_OVER_EE: f64 = 0.024;
-/// Height above the grasp at which the gripper approaches and retreats (m).
-const APPROACH_HEIGHT: f64 = 0.08;
-/// Height above its resting height at which the object is released (m): low, since a rigid
-/// round toy dropped from higher rolls away.
-const RELEASE_DROP: f64 = 0.002;
-/// Position tolerance for reaching a waypoint (m).
-const REACH_TOLERANCE: f64 = 0.003;
-/// Orientation tolerance for reaching a waypoint (rad).
-const REACH_ANGLE: f64 = 0.03;
-/// Cosine of the tilt beyond which an object counts as rolled over (30 degrees).
-const ROLLED_COS: f64 = 0.866;
-/// Control steps given to closing or opening the gripper (0.8 s at 5 Hz).
-const GRIPPER_STEPS: usize = 4;
-/// End-effector motion per step under which the arm counts as stopped (m).
-const STALL_MOTION: f64 = 0.001;
-/// Horizontal distance to a waypoint within which a stopped arm counts as there (m).
-const STALL_XY: f64 = 0.006;
-/// The same before a grasp, which must start over its point (m).
-const STALL_XY_GRASP: f64 = 0.002;
-/// Distance to a waypoint within which a stopped arm counts as there (m).
-const STALL_REACH: f64 = 0.02;
-/// Height above the grasp at which stopped fingers count as blocked (m).
-const BLOCKED_ABOVE: f64 = 0.008;
-/// Height above the grasp (m) within which a toy touching both open pads is closed on.
-const WEDGED_ABOVE: f64 = 0.012;
-/// Steps a descent may take (about twice a clear one) before it counts as blocked.
-const DESCENT_BUDGET: usize = 14;
-/// Steps without motion after which a waypoint the arm cannot quite reach counts as reached.
-const SETTLE_STEPS: usize = 5;
-/// Turn error (rad) a settled arm may keep: 5 degrees.
-const SETTLE_ANGLE: f64 = 0.09;
-/// A descent that stops this far (m) beside the grasp point has been pushed off it.
-const BLOCKED_ASIDE: f64 = 0.005;
-/// Yaw turns of the retries after a blocked descent (rad).
-const RETRY_YAWS: [f64; 3] = [0.35, -0.35, 0.7];
-/// Steps without both fingers on a held toy after which it counts as lost.
-const LOST_STEPS: usize = 2;
-/// Times a lost toy is picked up again.
-const MAX_REGRASPS: usize = 3;
-/// Cosine of the tilt under which a shape's axis counts as upright (25 degrees).
-const UPRIGHT_COS: f64 = 0.9;
-/// Room from the fixtures beyond which a finger counts as free (m).
-const ROOM_ENOUGH: f64 = 0.02;
-/// Distance of an open finger's centre from the grasp point (m): half the 62 mm span plus
-/// half a pad.
-const FINGER_REACH: f64 = 0.036;
-/// Half the width of a finger (m).
-const FINGER_HALF: f64 = 0.009;
-/// Height over the object's bottom above which a fixture is in the fingers' way (m).
-const OBSTACLE_RISE: f64 = 0.012;
-/// Room traded for a radian of wrist twist (m/rad).
-const TWIST_COST: f64 = 0.003;
-/// Shifts of a long toy's grasp along it that are tried (m).
-const SLIDES: [f64; 7] = [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03];
-/// Room traded for a metre of shift from the catalog's grasp (m/m): a grasp off a light toy's
-/// centre of mass lets it pivot between the pads (at 0.2 a banana by the sink, held 3 cm off
-/// centre, swung down; at 0.5 about 1 cm off, and held).
-const SLIDE_COST: f64 = 0.5;
-/// Room traded for a metre of reach beyond the catalog grasp's (m/m): the far edge of the
-/// workspace is where top-down grasps stop being reachable.
-const REACH_COST: f64 = 0.6;
-/// Widest toy whose grasp may shift (m): at 45 mm the 52 mm opening leaves no margin for a
-/// profile that widens away from the catalog's grasp (the controller's handles).
-const MAX_SLIDE_WIDTH: f64 = 0.045;
-/// How far inside the toy's box a shifted grasp must stay (m).
-const ON_TOY: f64 = 0.012;
-/// Control steps allowed per waypoint before the plan gives up on it.
-const WAYPOINT_BUDGET: usize = 40;
-/// Steps an arm that has stopped near its waypoint (within [`STALL_REACH`]) but not turned
-/// to it may stay still before the plan moves on as it would at [`WAYPOINT_BUDGET`]: at the
-/// edge of the workspace a top-down turn is out of reach, and waiting does not bring it.
-const STUCK_STEPS: usize = 10;
+/// The expert's tuning: every threshold and distance of its motion, with its unit. The
+/// defaults are the values the suites' scores were measured with; `finger_reach` is the
+/// gripper's (the bench fills it from the URDF-derived geometry).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionParams {
+    /// Height of the fingertips below `ee_gripper_link` plus a clearance over the support (m):
+    /// the fingertip is 15.6 mm beyond the end-effector point, and stops 3.4 mm above the surface.
+    pub min_ee_height_over_support: f64,
+    /// Largest height of an object's top above the end-effector point that the gripper body clears
+    /// (m): the finger pads end 27.4 mm above `ee_gripper_link`, where the gripper bar begins.
+    pub max_top_over_ee: f64,
+    /// Height above the grasp at which the gripper approaches and retreats (m).
+    pub approach_height: f64,
+    /// Height above its resting height at which the object is released (m): low, since a rigid
+    /// round toy dropped from higher rolls away.
+    pub release_drop: f64,
+    /// Position tolerance for reaching a waypoint (m).
+    pub reach_tolerance: f64,
+    /// Orientation tolerance for reaching a waypoint (rad).
+    pub reach_angle: f64,
+    /// Cosine of the tilt beyond which an object counts as rolled over (30 degrees).
+    pub rolled_cos: f64,
+    /// Control steps given to closing or opening the gripper (0.8 s at 5 Hz).
+    pub gripper_steps: usize,
+    /// End-effector motion per step under which the arm counts as stopped (m).
+    pub stall_motion: f64,
+    /// Horizontal distance to a waypoint within which a stopped arm counts as there (m).
+    pub stall_xy: f64,
+    /// The same before a grasp, which must start over its point (m).
+    pub stall_xy_grasp: f64,
+    /// Distance to a waypoint within which a stopped arm counts as there (m).
+    pub stall_reach: f64,
+    /// Height above the grasp at which stopped fingers count as blocked (m).
+    pub blocked_above: f64,
+    /// Height above the grasp (m) within which a toy touching both open pads is closed on.
+    pub wedged_above: f64,
+    /// Steps a descent may take (about twice a clear one) before it counts as blocked.
+    pub descent_budget: usize,
+    /// Steps without motion after which a waypoint the arm cannot quite reach counts as reached.
+    pub settle_steps: usize,
+    /// Turn error (rad) a settled arm may keep: 5 degrees.
+    pub settle_angle: f64,
+    /// A descent that stops this far (m) beside the grasp point has been pushed off it.
+    pub blocked_aside: f64,
+    /// Yaw turns of the retries after a blocked descent (rad).
+    pub retry_yaws: [f64; 3],
+    /// Steps without both fingers on a held toy after which it counts as lost.
+    pub lost_steps: usize,
+    /// Times a lost toy is picked up again.
+    pub max_regrasps: usize,
+    /// Cosine of the tilt under which a shape's axis counts as upright (25 degrees).
+    pub upright_cos: f64,
+    /// Room from the fixtures beyond which a finger counts as free (m).
+    pub room_enough: f64,
+    /// Distance of an open finger's centre from the grasp point (m): half the 62 mm span plus
+    /// half a pad.
+    pub finger_reach: f64,
+    /// Half the width of a finger (m).
+    pub finger_half: f64,
+    /// Height over the object's bottom above which a fixture is in the fingers' way (m).
+    pub obstacle_rise: f64,
+    /// Room traded for a radian of wrist twist (m/rad).
+    pub twist_cost: f64,
+    /// Shifts of a long toy's grasp along it that are tried (m).
+    pub slides: [f64; 7],
+    /// Room traded for a metre of shift from the catalog's grasp (m/m): a grasp off a light toy's
+    /// centre of mass lets it pivot between the pads (at 0.2 a banana by the sink, held 3 cm off
+    /// centre, swung down; at 0.5 about 1 cm off, and held).
+    pub slide_cost: f64,
+    /// Room traded for a metre of reach beyond the catalog grasp's (m/m): the far edge of the
+    /// workspace is where top-down grasps stop being reachable.
+    pub reach_cost: f64,
+    /// Widest toy whose grasp may shift (m): at 45 mm the 52 mm opening leaves no margin for a
+    /// profile that widens away from the catalog's grasp (the controller's handles).
+    pub max_slide_width: f64,
+    /// How far inside the toy's box a shifted grasp must stay (m).
+    pub on_toy: f64,
+    /// Control steps allowed per waypoint before the plan gives up on it.
+    pub waypoint_budget: usize,
+    /// Steps an arm that has stopped near its waypoint (within [`STALL_REACH`]) but not turned
+    /// to it may stay still before the plan moves on as it would at [`WAYPOINT_BUDGET`]: at the
+    /// edge of the workspace a top-down turn is out of reach, and waiting does not bring it.
+    pub stuck_steps: usize,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        Self {
+            min_ee_height_over_support: 0.019,
+            max_top_over_ee: 0.024,
+            approach_height: 0.08,
+            release_drop: 0.002,
+            reach_tolerance: 0.003,
+            reach_angle: 0.03,
+            rolled_cos: 0.866,
+            gripper_steps: 4,
+            stall_motion: 0.001,
+            stall_xy: 0.006,
+            stall_xy_grasp: 0.002,
+            stall_reach: 0.02,
+            blocked_above: 0.008,
+            wedged_above: 0.012,
+            descent_budget: 14,
+            settle_steps: 5,
+            settle_angle: 0.09,
+            blocked_aside: 0.005,
+            retry_yaws: [0.35, -0.35, 0.7],
+            lost_steps: 2,
+            max_regrasps: 3,
+            upright_cos: 0.9,
+            room_enough: 0.02,
+            finger_reach: 0.036,
+            finger_half: 0.009,
+            obstacle_rise: 0.012,
+            twist_cost: 0.003,
+            slides: [0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03],
+            slide_cost: 0.5,
+            reach_cost: 0.6,
+            max_slide_width: 0.045,
+            on_toy: 0.012,
+            waypoint_budget: 40,
+            stuck_steps: 10,
+        }
+    }
+}
 
 /// The stages of a pick and place, in order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -166,6 +213,7 @@ pub struct PickPlaceGoal {
 /// The driver's state.
 #[derive(Clone, Debug)]
 pub struct PickPlace {
+    p: MotionParams,
     goal: PickPlaceGoal,
     grasp: GraspHint,
     stage: Stage,
@@ -198,14 +246,26 @@ pub struct PickPlace {
 }
 
 impl PickPlace {
-    /// Plans a pick and place of `goal.object`, grasped as `grasp` says, at `control_hz`.
+    /// Plans a pick and place of `goal.object`, grasped as `grasp` says, at `control_hz`, with
+    /// the default tuning.
     pub fn new(grasp: GraspHint, control_hz: f64, goal: PickPlaceGoal) -> Result<Self> {
+        Self::with_params(grasp, control_hz, goal, MotionParams::default())
+    }
+
+    /// [`PickPlace::new`] with its tuning.
+    pub fn with_params(
+        grasp: GraspHint,
+        control_hz: f64,
+        goal: PickPlaceGoal,
+        p: MotionParams,
+    ) -> Result<Self> {
         let hold_steps = if goal.place.is_none() {
             usize::MAX
         } else {
             (goal.hold * control_hz).round() as usize
         };
         Ok(Self {
+            p,
             goal,
             grasp,
             stage: Stage::Approach,
@@ -293,10 +353,7 @@ impl PickPlace {
         ) && self.steps_in_stage > 1
         {
             let held = world.state.object(&self.goal.object)?.grasped;
-            self.misses = if held { 0 } else { self.misses + 1 };
-            if self.misses >= LOST_STEPS && self.regrasps < MAX_REGRASPS {
-                self.regrasps += 1;
-                self.misses = 0;
+            if self.regrasp_after(held) {
                 self.enter(Stage::Approach);
                 return Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]));
             }
@@ -304,7 +361,7 @@ impl PickPlace {
         match self.stage {
             Stage::Done => Ok(None),
             Stage::Close | Stage::Release => {
-                if self.steps_in_stage > GRIPPER_STEPS {
+                if self.steps_in_stage > self.p.gripper_steps {
                     self.advance();
                     return Ok(None);
                 }
@@ -334,86 +391,57 @@ impl PickPlace {
                     .map(|p| (p - ee.translation.vector).norm())
                     .unwrap_or(f64::MAX);
                 self.last_ee = Some(ee.translation.vector);
-                let stopped = self.steps_in_stage > 3 && moved < STALL_MOTION;
+                let stopped = self.steps_in_stage > 3 && moved < self.p.stall_motion;
                 self.still_steps = if stopped { self.still_steps + 1 } else { 0 };
-                // Lowering ends when the toy is down, whatever the arm's height: pressing a toy
-                // into the floor only launches it.
-                if self.stage == Stage::Lower {
-                    if let Some([_, _, surface]) = self.goal.place {
-                        let (lo, _) = world.object_aabb(&self.goal.object)?;
-                        if lo.z < surface + RELEASE_DROP + 0.003 {
-                            self.advance();
-                            return Ok(None);
-                        }
+                // What the stage's progress says, from the state read for it.
+                let toy_bottom = match (self.stage, self.goal.place) {
+                    (Stage::Lower, Some(_)) => Some(world.object_aabb(&self.goal.object)?.0.z),
+                    _ => None,
+                };
+                let progress = Progress {
+                    stage: self.stage,
+                    dp,
+                    ang,
+                    stopped,
+                    still_steps: self.still_steps,
+                    steps_in_stage: self.steps_in_stage,
+                    retries: self.retries,
+                    toy_bottom,
+                    surface: self.goal.place.map(|[_, _, z]| z),
+                };
+                // A toy wedged between the open pads near the grasp height ends the descent;
+                // whether it is held is read only when it could be.
+                let wedged = self.stage == Stage::Descend
+                    && dp.z > -self.p.wedged_above
+                    && world.state.object(&self.goal.object)?.grasped;
+                match waypoint_exit(&self.p, &progress, wedged) {
+                    WaypointExit::Continue => {}
+                    WaypointExit::RetryDescent => {
+                        self.retries += 1;
+                        self.enter(Stage::Approach);
+                        return Ok(None);
                     }
-                    // Or when it rests on something above that surface (a toy put there
-                    // before): lowering further only presses.
-                    if self.still_steps >= SETTLE_STEPS {
+                    WaypointExit::Advance(_) => {
                         self.advance();
                         return Ok(None);
                     }
                 }
-                // Fingers that stop above the grasp have landed on the toy or a wall: back up
-                // and come down again turned, a few times, before closing on whatever is there.
-                // Fingers that stop beside it are pressed against the toy's flank or the floor
-                // (a tilted toy deflected them on the way down): closing there misses, so they
-                // come down again too.
-                // A descent still short after many steps is creeping along the toy's flank:
-                // the same.
-                let aside = dp.xy().norm() > BLOCKED_ASIDE;
-                // A toy already between both pads near the grasp height (a carrot wedged in
-                // the open fingers, pushed up as they descend) is as grasped as it will get:
-                // close (backing up would drag it along).
-                if self.stage == Stage::Descend
-                    && dp.z > -WEDGED_ABOVE
-                    && world.state.object(&self.goal.object)?.grasped
-                {
-                    self.advance();
-                    return Ok(None);
-                }
-                let blocked = (stopped && (dp.z < -BLOCKED_ABOVE || aside))
-                    || (self.steps_in_stage > DESCENT_BUDGET && aside);
-                if self.stage == Stage::Descend && blocked && self.retries < RETRY_YAWS.len() {
-                    self.retries += 1;
-                    self.enter(Stage::Approach);
-                    return Ok(None);
-                }
-                // Not in a descent or a lowering: a grasp must start over its point and turned
-                // (an approach a few millimetres or degrees off closes on a ring's rim), one
-                // that stops
-                // has touched something (handled above), and a retreat runs its course, which
-                // shakes off a toy caught on a pad. Where the toy goes down matters, so a
-                // stopped carry must be over its point.
-                let over = match self.stage {
-                    Stage::Lift | Stage::Carry => STALL_XY,
-                    Stage::Approach => STALL_XY_GRASP,
-                    _ => -1.0,
-                };
-                let turned = ang < REACH_ANGLE || self.stage != Stage::Approach;
-                let stalled = stopped && turned && dp.norm() < STALL_REACH && dp.xy().norm() < over;
-                // At the edge of the workspace the arm stops a little short of a waypoint,
-                // position or turn (its IK clamps): once it has not moved for a while, near
-                // enough is as near as it gets.
-                let turned_enough = self.still_steps >= SETTLE_STEPS && ang < SETTLE_ANGLE;
-                let settled = dp.norm() < STALL_REACH
-                    && match self.stage {
-                        // Fingers resting over the grasp point, a few millimetres high (on a
-                        // floor higher than planned): close there.
-                        Stage::Descend => turned_enough && !aside && dp.z > -BLOCKED_ABOVE,
-                        Stage::Lower => false,
-                        _ => turned_enough || self.still_steps >= STUCK_STEPS,
-                    };
-                if (dp.norm() < REACH_TOLERANCE && ang < REACH_ANGLE)
-                    || stalled
-                    || settled
-                    || self.steps_in_stage > WAYPOINT_BUDGET
-                {
-                    self.advance();
-                    return Ok(None);
-                }
                 Ok(Some(delta_action(&ee, &target, gripper)))
             }
         }
+    }
+
+    /// The regrasp rule: a toy missing from the fingers for `lost_steps` held steps in a row
+    /// is picked up again, at most `max_regrasps` times. Counts `held` for this step; true
+    /// when the plan must start over from the approach.
+    fn regrasp_after(&mut self, held: bool) -> bool {
+        self.misses = if held { 0 } else { self.misses + 1 };
+        if self.misses >= self.p.lost_steps && self.regrasps < self.p.max_regrasps {
+            self.regrasps += 1;
+            self.misses = 0;
+            return true;
+        }
+        false
     }
 
     /// The grasp point (world) and the base-frame closing direction for the grasp turned by
@@ -434,7 +462,7 @@ impl PickPlace {
         let mut point_world = obj * nalgebra::Point3::from(point);
         // A toy that rolled over carries its grasp point to its side: close on the
         // middle of what is there instead.
-        if (obj.rotation * Vector3::z()).z < ROLLED_COS {
+        if (obj.rotation * Vector3::z()).z < self.p.rolled_cos {
             let (lo, hi) = world.object_aabb(&self.goal.object)?;
             let c = (lo + hi) / 2.0;
             point_world.x = c.x;
@@ -466,13 +494,13 @@ impl PickPlace {
         let base = *world.base_pose();
         // Turns are about the shape's axis, which must stand upright (a bottle on its side is
         // not symmetric about the vertical).
-        let upright = (obj.rotation * self.grasp.rest * Vector3::z()).z > UPRIGHT_COS;
+        let upright = (obj.rotation * self.grasp.rest * Vector3::z()).z > self.p.upright_cos;
         let turn_step = self.grasp.turn_step.filter(|_| upright);
         let candidates: Vec<(f64, f64)> = if let Some(step) = turn_step {
             let n = (std::f64::consts::TAU / step).round().max(1.0) as usize;
             (0..n).map(|k| (k as f64 * step, 0.0)).collect()
-        } else if self.grasp.width < MAX_SLIDE_WIDTH {
-            SLIDES.iter().map(|&t| (0.0, t)).collect()
+        } else if self.grasp.width < self.p.max_slide_width {
+            self.p.slides.iter().map(|&t| (0.0, t)).collect()
         } else {
             vec![(0.0, 0.0)]
         };
@@ -483,21 +511,21 @@ impl PickPlace {
             let (p, dir) = self.grasp_at(world, obj, spin, slide)?;
             // A slid grasp must stay on the toy.
             if slide != 0.0
-                && (p.x < lo.x + ON_TOY
-                    || p.x > hi.x - ON_TOY
-                    || p.y < lo.y + ON_TOY
-                    || p.y > hi.y - ON_TOY)
+                && (p.x < lo.x + self.p.on_toy
+                    || p.x > hi.x - self.p.on_toy
+                    || p.y < lo.y + self.p.on_toy
+                    || p.y > hi.y - self.p.on_toy)
             {
                 continue;
             }
             let d = (base.rotation * dir).xy().normalize();
-            let mut room = ROOM_ENOUGH;
-            for f in [p.xy() + d * FINGER_REACH, p.xy() - d * FINGER_REACH] {
+            let mut room = self.p.room_enough;
+            for f in [p.xy() + d * self.p.finger_reach, p.xy() - d * self.p.finger_reach] {
                 for o in &self.goal.obstacles {
-                    if o[5] > lo.z + OBSTACLE_RISE {
+                    if o[5] > lo.z + self.p.obstacle_rise {
                         let dx = (o[0] - f.x).max(f.x - o[3]).max(0.0);
                         let dy = (o[1] - f.y).max(f.y - o[4]).max(0.0);
-                        room = room.min((dx * dx + dy * dy).sqrt() - FINGER_HALF);
+                        room = room.min((dx * dx + dy * dy).sqrt() - self.p.finger_half);
                     }
                 }
             }
@@ -506,7 +534,7 @@ impl PickPlace {
             let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
             let twist = (nearest_mod_pi(raw, natural) - natural).abs();
             let farther = (reach(&p) - nominal).max(0.0);
-            let score = room - TWIST_COST * twist - SLIDE_COST * slide.abs() - REACH_COST * farther;
+            let score = room - self.p.twist_cost * twist - self.p.slide_cost * slide.abs() - self.p.reach_cost * farther;
             if score > best.0 {
                 best = (score, spin, slide);
             }
@@ -540,7 +568,7 @@ impl PickPlace {
                 };
                 let turn = match self.retries {
                     0 => 0.0,
-                    k => RETRY_YAWS[k - 1],
+                    k => self.p.retry_yaws[k - 1],
                 };
                 let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2 + turn;
                 self.yaw = nearest_mod_pi(raw, natural);
@@ -549,12 +577,12 @@ impl PickPlace {
                 let (bottom, top) = (lo.z, hi.z);
                 self.grasp_z = point_world
                     .z
-                    .max(top - MAX_TOP_OVER_EE)
-                    .max(bottom + MIN_EE_HEIGHT_OVER_SUPPORT);
+                    .max(top - self.p.max_top_over_ee)
+                    .max(bottom + self.p.min_ee_height_over_support);
                 self.ee_over_bottom = self.grasp_z - bottom;
                 let z_world = if self.stage == Stage::Approach {
                     // High enough that the way there clears the sink's rim.
-                    (self.grasp_z + APPROACH_HEIGHT).max(self.goal.clearance + 0.02)
+                    (self.grasp_z + self.p.approach_height).max(self.goal.clearance + 0.02)
                 } else {
                     self.grasp_z
                 };
@@ -594,7 +622,7 @@ impl PickPlace {
                 if self.stage == Stage::Carry {
                     self.ee_over_bottom = ee_world.z - lo.z;
                 }
-                let release = surface + self.ee_over_bottom + RELEASE_DROP;
+                let release = surface + self.ee_over_bottom + self.p.release_drop;
                 let z = if self.stage == Stage::Carry {
                     release
                         .max(self.grasp_z + self.goal.lift)
@@ -605,11 +633,142 @@ impl PickPlace {
                 Ok(top_down(to_base(Vector3::new(x, y, z)), self.yaw))
             }
             Stage::Retreat => Ok(top_down(
-                current + Vector3::new(0.0, 0.0, APPROACH_HEIGHT),
+                current + Vector3::new(0.0, 0.0, self.p.approach_height),
                 self.yaw,
             )),
             _ => Ok(ee),
         }
+    }
+}
+
+/// A waypoint stage's progress this step: what its exit rules read.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// The stage.
+    pub stage: Stage,
+    /// Target minus end-effector position (base frame, m).
+    pub dp: Vector3<f64>,
+    /// Angle from the end-effector's orientation to the target's (rad).
+    pub ang: f64,
+    /// Whether the end-effector has stopped (moved less than `stall_motion` this step, after
+    /// the stage's first three steps).
+    pub stopped: bool,
+    /// Consecutive stopped steps.
+    pub still_steps: usize,
+    /// Steps taken in the stage.
+    pub steps_in_stage: usize,
+    /// Descents retried so far.
+    pub retries: usize,
+    /// The held toy's lowest point (world z), while lowering.
+    pub toy_bottom: Option<f64>,
+    /// Height of the surface the toy goes on (world z), when there is a place.
+    pub surface: Option<f64>,
+}
+
+/// Why a waypoint stage ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Why {
+    /// Lowering: the toy is down on its surface.
+    ToyDown,
+    /// Lowering: the toy rests on something above the surface; lowering further only presses.
+    Resting,
+    /// Descent: the toy is already between both pads.
+    Wedged,
+    /// The waypoint is reached within tolerance.
+    Reached,
+    /// The arm stopped close to the waypoint, over its point and turned.
+    Stalled,
+    /// The arm stopped for a while at the edge of the workspace, near enough.
+    Settled,
+    /// The stage used its step budget.
+    OutOfSteps,
+}
+
+/// What a waypoint stage does next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WaypointExit {
+    /// Keep moving to the waypoint.
+    Continue,
+    /// Go to the next stage.
+    Advance(Why),
+    /// The descent was blocked: back up and come down again, turned.
+    RetryDescent,
+}
+
+/// Lowering ends when the toy is down, whatever the arm's height (pressing a toy into the
+/// floor only launches it), or when it has rested on something above that surface (a toy put
+/// there before) for `settle_steps`.
+fn lowering_exit(p: &MotionParams, s: &Progress) -> Option<Why> {
+    if let (Some(bottom), Some(surface)) = (s.toy_bottom, s.surface) {
+        if bottom < surface + p.release_drop + 0.003 {
+            return Some(Why::ToyDown);
+        }
+    }
+    (s.still_steps >= p.settle_steps).then_some(Why::Resting)
+}
+
+/// Fingers that stop above the grasp have landed on the toy or a wall; fingers that stop
+/// beside it are pressed against the toy's flank or the floor (a tilted toy deflected them);
+/// a descent still short after many steps creeps along the toy's flank. Each is blocked.
+fn descent_blocked(p: &MotionParams, s: &Progress) -> bool {
+    let aside = s.dp.xy().norm() > p.blocked_aside;
+    (s.stopped && (s.dp.z < -p.blocked_above || aside))
+        || (s.steps_in_stage > p.descent_budget && aside)
+}
+
+/// Whether the waypoint counts as reached: within tolerance; stopped close to it (over its
+/// point where that matters: a grasp must start over its point and turned, a carry must stop
+/// over its place); settled near it at the edge of the workspace, where IK clamps; or out of
+/// steps.
+fn arrival(p: &MotionParams, s: &Progress) -> Option<Why> {
+    let aside = s.dp.xy().norm() > p.blocked_aside;
+    let over = match s.stage {
+        Stage::Lift | Stage::Carry => p.stall_xy,
+        Stage::Approach => p.stall_xy_grasp,
+        _ => -1.0,
+    };
+    let turned = s.ang < p.reach_angle || s.stage != Stage::Approach;
+    let stalled =
+        s.stopped && turned && s.dp.norm() < p.stall_reach && s.dp.xy().norm() < over;
+    let turned_enough = s.still_steps >= p.settle_steps && s.ang < p.settle_angle;
+    let settled = s.dp.norm() < p.stall_reach
+        && match s.stage {
+            // Fingers resting over the grasp point, a few millimetres high (on a floor
+            // higher than planned): close there.
+            Stage::Descend => turned_enough && !aside && s.dp.z > -p.blocked_above,
+            Stage::Lower => false,
+            _ => turned_enough || s.still_steps >= p.stuck_steps,
+        };
+    if s.dp.norm() < p.reach_tolerance && s.ang < p.reach_angle {
+        Some(Why::Reached)
+    } else if stalled {
+        Some(Why::Stalled)
+    } else if settled {
+        Some(Why::Settled)
+    } else if s.steps_in_stage > p.waypoint_budget {
+        Some(Why::OutOfSteps)
+    } else {
+        None
+    }
+}
+
+/// The exit rules of a waypoint stage, in order: lowering's own ends, a wedged toy, a blocked
+/// descent's retry (while retries remain), then arrival.
+pub fn waypoint_exit(p: &MotionParams, s: &Progress, wedged: bool) -> WaypointExit {
+    if s.stage == Stage::Lower {
+        if let Some(why) = lowering_exit(p, s) {
+            return WaypointExit::Advance(why);
+        }
+    }
+    if wedged {
+        return WaypointExit::Advance(Why::Wedged);
+    }
+    if s.stage == Stage::Descend && descent_blocked(p, s) && s.retries < p.retry_yaws.len() {
+        return WaypointExit::RetryDescent;
+    }
+    match arrival(p, s) {
+        Some(why) => WaypointExit::Advance(why),
+        None => WaypointExit::Continue,
     }
 }
 
@@ -650,4 +809,155 @@ pub fn delta_action(from: &Isometry3<f64>, to: &Isometry3<f64>, gripper: f64) ->
         }
     }
     [a[0], a[1], a[2], a[3], a[4], a[5], gripper]
+}
+
+#[cfg(test)]
+mod tests {
+    //! The recovery rules on synthetic states: regrasp, retry on a blocked descent, settling
+    //! at the workspace edge, and rising before the carry.
+
+    use super::*;
+    use crate::observation::ObjectState;
+
+    fn pick(place: Option<[f64; 3]>) -> PickPlace {
+        let grasp = GraspHint {
+            point: Vector3::new(0.0, 0.0, 0.02),
+            yaw: 0.0,
+            width: 0.03,
+            rest: UnitQuaternion::identity(),
+            turn_step: None,
+        };
+        let goal = PickPlaceGoal {
+            object: "toy".into(),
+            place,
+            lift: 0.10,
+            hold: 0.0,
+            clearance: 1.0,
+            obstacles: Vec::new(),
+        };
+        PickPlace::new(grasp, 5.0, goal).unwrap()
+    }
+
+    fn progress(stage: Stage, dp: [f64; 3]) -> Progress {
+        Progress {
+            stage,
+            dp: Vector3::from(dp),
+            ang: 0.0,
+            stopped: false,
+            still_steps: 0,
+            steps_in_stage: 5,
+            retries: 0,
+            toy_bottom: None,
+            surface: None,
+        }
+    }
+
+    #[test]
+    fn a_toy_lost_for_two_held_steps_is_picked_up_again_three_times_at_most() {
+        let mut pp = pick(None);
+        let p = MotionParams::default();
+        // One missed step is noise; a touch in between resets the count.
+        assert!(!pp.regrasp_after(false));
+        assert!(!pp.regrasp_after(true));
+        assert!(!pp.regrasp_after(false));
+        assert!(pp.regrasp_after(false), "lost for {} steps", p.lost_steps);
+        for _ in 1..p.max_regrasps {
+            assert!(!pp.regrasp_after(false));
+            assert!(pp.regrasp_after(false));
+        }
+        assert!(!pp.regrasp_after(false) && !pp.regrasp_after(false), "no fourth regrasp");
+    }
+
+    #[test]
+    fn a_descent_stopped_above_the_grasp_retries_turned_until_its_retries_are_spent() {
+        let p = MotionParams::default();
+        // Stopped 2 cm above the grasp point: landed on the toy or a wall.
+        let mut s = progress(Stage::Descend, [0.0, 0.0, -0.02]);
+        s.stopped = true;
+        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::RetryDescent);
+        // Pushed 8 mm aside and stopped: the same.
+        let mut aside = progress(Stage::Descend, [0.008, 0.0, 0.0]);
+        aside.stopped = true;
+        assert_eq!(waypoint_exit(&p, &aside, false), WaypointExit::RetryDescent);
+        // Retries spent: no more retries; the descent goes on until its budget.
+        s.retries = p.retry_yaws.len();
+        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Continue);
+        s.steps_in_stage = p.waypoint_budget + 1;
+        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Advance(Why::OutOfSteps));
+        // A toy wedged between the pads ends the descent rather than backing up with it.
+        assert_eq!(waypoint_exit(&p, &aside, true), WaypointExit::Advance(Why::Wedged));
+        // Still moving down: no retry.
+        let moving = progress(Stage::Descend, [0.0, 0.0, -0.02]);
+        assert_eq!(waypoint_exit(&p, &moving, false), WaypointExit::Continue);
+    }
+
+    #[test]
+    fn an_arm_still_near_a_waypoint_at_the_workspace_edge_settles_there() {
+        let p = MotionParams::default();
+        // 1 cm short and 8 mm off to the side (too far aside to count as stalled over it),
+        // turned to within 5 degrees: after `settle_steps` still, near enough.
+        let mut s = progress(Stage::Carry, [0.008, 0.0, 0.006]);
+        s.stopped = true;
+        s.ang = 0.05;
+        s.still_steps = p.settle_steps - 1;
+        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Continue);
+        s.still_steps = p.settle_steps;
+        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Advance(Why::Settled));
+        // Lowering never settles short: it ends when the toy is down, or rests.
+        let mut lower = s;
+        lower.stage = Stage::Lower;
+        lower.surface = Some(0.90);
+        lower.toy_bottom = Some(0.95);
+        lower.still_steps = p.settle_steps - 1;
+        assert_eq!(waypoint_exit(&p, &lower, false), WaypointExit::Continue);
+        lower.toy_bottom = Some(0.9035);
+        assert_eq!(waypoint_exit(&p, &lower, false), WaypointExit::Advance(Why::ToyDown));
+        // A far waypoint is not settled on, however long the arm is still.
+        let mut far = progress(Stage::Carry, [0.05, 0.0, 0.0]);
+        far.stopped = true;
+        far.still_steps = 20;
+        assert_eq!(waypoint_exit(&p, &far, false), WaypointExit::Continue);
+    }
+
+    #[test]
+    fn the_lift_rises_until_the_hanging_toy_clears_the_rim_before_the_carry() {
+        let mut pp = pick(Some([0.3, 0.0, 0.90]));
+        pp.enter(Stage::Lift);
+        pp.grasp_z = 0.92;
+        pp.ee_over_bottom = 0.02;
+        pp.goal.clearance = 1.0;
+        let base = Isometry3::identity();
+        let ee = top_down(Vector3::new(0.3, 0.0, 0.95), 0.0);
+        // The toy hangs 6 cm below the fingers (held off its centre, it swung down).
+        let toy = ObjectState {
+            name: "toy".into(),
+            pose: Isometry3::translation(0.3, 0.0, 0.90),
+            aabb_lo: Vector3::new(0.28, -0.02, 0.89),
+            aabb_hi: Vector3::new(0.32, 0.02, 0.93),
+            grasped: true,
+        };
+        let state = Privileged {
+            base_pose: base,
+            objects: vec![toy],
+            truth: None,
+        };
+        let proprio = Proprio {
+            ee_pose: ee,
+            gripper: 0.5,
+        };
+        let view = View {
+            proprio: &proprio,
+            state: &state,
+        };
+        let t = pp.waypoint(view, &|p| p).unwrap();
+        // Not grasp height + lift (1.02): the rim's clearance plus the 6 cm the toy hangs.
+        assert!((t.translation.z - 1.06).abs() < 1e-9, "{}", t.translation.z);
+        assert!((t.translation.x - 0.3).abs() < 1e-9, "straight up");
+        // A hold (no place) rises by the lift alone.
+        let mut hold = pick(None);
+        hold.enter(Stage::Lift);
+        hold.grasp_z = 0.92;
+        let t = hold.waypoint(view, &|p| p).unwrap();
+        assert!((t.translation.z - 1.02).abs() < 1e-9, "{}", t.translation.z);
+    }
 }

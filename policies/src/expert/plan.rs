@@ -152,6 +152,7 @@ mod tests {
             carry_clearance: 1.0,
             keep_out: Vec::new(),
             obstacles: Vec::new(),
+            finger_reach: 0.036,
         }
     }
 

@@ -6,9 +6,6 @@
 //! is below the grip force, backs off while it is well above, and holds in between. The
 //! result is the robot gripper's bounded squeeze (its URDF effort) reached another way.
 
-/// Gap between the finger pads when open (m): the WidowX's open pad gap, so that the
-/// expert's finger-room rules hold for both embodiments.
-pub const OPEN_GAP: f64 = 0.052;
 /// Force each finger presses with once it has closed on a toy (N).
 pub const GRIP_FORCE: f64 = 4.0;
 /// Closing speed of each finger (m/s).
@@ -25,13 +22,19 @@ const BACK_ABOVE: f64 = 2.0;
 pub struct Pinch {
     /// Distance of each pad's inner face from the pinch centre (m): thumb, index.
     half: [f64; 2],
+    /// Gap when open (m): the robot gripper's, so that the expert's finger-room rules hold
+    /// for both embodiments.
+    open_gap: f64,
 }
 
 impl Pinch {
-    /// A pinch open or closed.
-    pub fn new(open: bool) -> Self {
-        let h = if open { OPEN_GAP / 2.0 } else { 0.0 };
-        Self { half: [h; 2] }
+    /// A pinch open or closed, opening to `open_gap` (m).
+    pub fn new(open: bool, open_gap: f64) -> Self {
+        let h = if open { open_gap / 2.0 } else { 0.0 };
+        Self {
+            half: [h; 2],
+            open_gap,
+        }
     }
 
     /// Distance of each pad's inner face from the pinch centre (m): thumb, index.
@@ -47,13 +50,14 @@ impl Pinch {
     /// Advances one substep of `dt` seconds towards open, or closing against the measured
     /// contact `forces` (N) on the thumb and the index finger.
     pub fn update(&mut self, dt: f64, open: bool, forces: [f64; 2]) {
+        let open_gap = self.open_gap;
         for (h, f) in self.half.iter_mut().zip(forces) {
             *h = if open {
-                (*h + OPEN_SPEED * dt).min(OPEN_GAP / 2.0)
+                (*h + OPEN_SPEED * dt).min(open_gap / 2.0)
             } else if f < GRIP_FORCE {
                 (*h - CLOSE_SPEED * dt).max(0.0)
             } else if f > BACK_ABOVE * GRIP_FORCE {
-                (*h + BACK_SPEED * dt).min(OPEN_GAP / 2.0)
+                (*h + BACK_SPEED * dt).min(open_gap / 2.0)
             } else {
                 *h
             };
@@ -67,7 +71,8 @@ mod tests {
 
     #[test]
     fn closes_until_the_grip_force_then_holds_and_backs_off_when_squeezed() {
-        let mut p = Pinch::new(true);
+        const OPEN_GAP: f64 = 0.052;
+        let mut p = Pinch::new(true, OPEN_GAP);
         p.update(0.1, false, [0.0, 0.0]);
         let closing = p.gap();
         assert!(closing < OPEN_GAP);

@@ -12,6 +12,7 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use super::description::{RobotDescription, EE_LINK};
+use super::gripper;
 use super::merge::merge_fixed_links;
 use crate::error::{Result, SimError};
 use crate::math::iso_to_pose;
@@ -23,15 +24,11 @@ pub const ROBOT_GROUP: Group = Group::GROUP_1;
 /// Collision group of fixtures and objects.
 pub const SCENE_GROUP: Group = Group::GROUP_2;
 
-/// Thickness of a finger pad (m).
-const PAD_THICKNESS: f32 = 0.005;
-/// Length of a finger pad along the finger (m), from the fingertip back.
-const PAD_LENGTH: f32 = 0.043;
-/// Height of a finger pad (m).
-const PAD_HEIGHT: f32 = 0.024;
-/// Distance of the pad's inner face from the finger link origin (m): the finger hull's inner
-/// face, so that the closed gap is 2q - 0.022 m as with the mesh.
-const PAD_INNER_FACE: f32 = 0.011;
+// The pads' size, as f32 for Rapier; the geometry lives in robot/gripper.rs.
+const PAD_THICKNESS: f32 = gripper::PAD_THICKNESS as f32;
+const PAD_LENGTH: f32 = gripper::PAD_LENGTH as f32;
+const PAD_HEIGHT: f32 = gripper::PAD_HEIGHT as f32;
+const PAD_INNER_FACE: f32 = gripper::PAD_INNER_FACE as f32;
 
 /// A link's visual mesh: (OBJ path, scale, pose in the link frame).
 pub type LinkVisual = (std::path::PathBuf, [f64; 3], Isometry3<f64>);
