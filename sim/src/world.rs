@@ -132,7 +132,10 @@ impl World {
                 spec.validate().map_err(SimError::Scene)?;
                 // The hand starts where the robot's gripper would.
                 let start = assets.kinematics.forward(&q0);
-                let pinch = Pinch::new(open, GripperGeometry::from_description(&assets.robot).open_gap());
+                let pinch = Pinch::new(
+                    open,
+                    GripperGeometry::from_description(&assets.robot).open_gap(),
+                );
                 let bodies = HandBodies::insert(
                     spec,
                     &(base_pose * start),

@@ -520,7 +520,10 @@ impl PickPlace {
             }
             let d = (base.rotation * dir).xy().normalize();
             let mut room = self.p.room_enough;
-            for f in [p.xy() + d * self.p.finger_reach, p.xy() - d * self.p.finger_reach] {
+            for f in [
+                p.xy() + d * self.p.finger_reach,
+                p.xy() - d * self.p.finger_reach,
+            ] {
                 for o in &self.goal.obstacles {
                     if o[5] > lo.z + self.p.obstacle_rise {
                         let dx = (o[0] - f.x).max(f.x - o[3]).max(0.0);
@@ -534,7 +537,10 @@ impl PickPlace {
             let raw = dir.y.atan2(dir.x) - std::f64::consts::FRAC_PI_2;
             let twist = (nearest_mod_pi(raw, natural) - natural).abs();
             let farther = (reach(&p) - nominal).max(0.0);
-            let score = room - self.p.twist_cost * twist - self.p.slide_cost * slide.abs() - self.p.reach_cost * farther;
+            let score = room
+                - self.p.twist_cost * twist
+                - self.p.slide_cost * slide.abs()
+                - self.p.reach_cost * farther;
             if score > best.0 {
                 best = (score, spin, slide);
             }
@@ -728,8 +734,7 @@ fn arrival(p: &MotionParams, s: &Progress) -> Option<Why> {
         _ => -1.0,
     };
     let turned = s.ang < p.reach_angle || s.stage != Stage::Approach;
-    let stalled =
-        s.stopped && turned && s.dp.norm() < p.stall_reach && s.dp.xy().norm() < over;
+    let stalled = s.stopped && turned && s.dp.norm() < p.stall_reach && s.dp.xy().norm() < over;
     let turned_enough = s.still_steps >= p.settle_steps && s.ang < p.settle_angle;
     let settled = s.dp.norm() < p.stall_reach
         && match s.stage {
@@ -865,7 +870,10 @@ mod tests {
             assert!(!pp.regrasp_after(false));
             assert!(pp.regrasp_after(false));
         }
-        assert!(!pp.regrasp_after(false) && !pp.regrasp_after(false), "no fourth regrasp");
+        assert!(
+            !pp.regrasp_after(false) && !pp.regrasp_after(false),
+            "no fourth regrasp"
+        );
     }
 
     #[test]
@@ -883,9 +891,15 @@ mod tests {
         s.retries = p.retry_yaws.len();
         assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Continue);
         s.steps_in_stage = p.waypoint_budget + 1;
-        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Advance(Why::OutOfSteps));
+        assert_eq!(
+            waypoint_exit(&p, &s, false),
+            WaypointExit::Advance(Why::OutOfSteps)
+        );
         // A toy wedged between the pads ends the descent rather than backing up with it.
-        assert_eq!(waypoint_exit(&p, &aside, true), WaypointExit::Advance(Why::Wedged));
+        assert_eq!(
+            waypoint_exit(&p, &aside, true),
+            WaypointExit::Advance(Why::Wedged)
+        );
         // Still moving down: no retry.
         let moving = progress(Stage::Descend, [0.0, 0.0, -0.02]);
         assert_eq!(waypoint_exit(&p, &moving, false), WaypointExit::Continue);
@@ -902,7 +916,10 @@ mod tests {
         s.still_steps = p.settle_steps - 1;
         assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Continue);
         s.still_steps = p.settle_steps;
-        assert_eq!(waypoint_exit(&p, &s, false), WaypointExit::Advance(Why::Settled));
+        assert_eq!(
+            waypoint_exit(&p, &s, false),
+            WaypointExit::Advance(Why::Settled)
+        );
         // Lowering never settles short: it ends when the toy is down, or rests.
         let mut lower = s;
         lower.stage = Stage::Lower;
@@ -911,7 +928,10 @@ mod tests {
         lower.still_steps = p.settle_steps - 1;
         assert_eq!(waypoint_exit(&p, &lower, false), WaypointExit::Continue);
         lower.toy_bottom = Some(0.9035);
-        assert_eq!(waypoint_exit(&p, &lower, false), WaypointExit::Advance(Why::ToyDown));
+        assert_eq!(
+            waypoint_exit(&p, &lower, false),
+            WaypointExit::Advance(Why::ToyDown)
+        );
         // A far waypoint is not settled on, however long the arm is still.
         let mut far = progress(Stage::Carry, [0.05, 0.0, 0.0]);
         far.stopped = true;
