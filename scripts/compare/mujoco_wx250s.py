@@ -103,7 +103,7 @@ def render(repeats: int) -> None:
     m = scene_with_objects()
     d = mujoco.MjData(m)
     settle(m, d)
-    for quality in ["lean", "default"]:
+    for quality in ["default", "lean"]:
         if quality == "lean":
             m.vis.quality.shadowsize = 0
             m.vis.quality.offsamples = 0
