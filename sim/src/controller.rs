@@ -66,10 +66,7 @@ pub struct ControlInfo {
 
 /// `target` drawn back to within [`MAX_LEAD`] and [`MAX_LEAD_ROTATION`] of `measured`, or None
 /// when it is within both already.
-pub(crate) fn bounded_lead(
-    target: &Isometry3<f64>,
-    measured: &Isometry3<f64>,
-) -> Option<Isometry3<f64>> {
+fn bounded_lead(target: &Isometry3<f64>, measured: &Isometry3<f64>) -> Option<Isometry3<f64>> {
     let lead = target.translation.vector - measured.translation.vector;
     let turn = target.rotation * measured.rotation.inverse();
     let (d, a) = (lead.norm(), turn.angle());
@@ -88,6 +85,24 @@ pub(crate) fn bounded_lead(
         target.rotation
     };
     Some(Isometry3::from_parts(Translation3::from(pos), rot))
+}
+
+/// A Bridge delta `a` applied to the previous `target` (drawn back first to within the
+/// bounded lead of `measured`, which `info` records): the new target pose. Both embodiments
+/// compose their deltas here, so one plan means the same motion for the robot and the hand.
+pub(crate) fn compose_delta(
+    target: &mut Isometry3<f64>,
+    measured: &Isometry3<f64>,
+    a: &[f64; 7],
+    info: &mut ControlInfo,
+) -> Isometry3<f64> {
+    if let Some(bounded) = bounded_lead(target, measured) {
+        *target = bounded;
+        info.lead_bounded = true;
+    }
+    let rot = euler_to_rotation(a[3], a[4], a[5]) * target.rotation;
+    let pos = target.translation.vector + Vector3::new(a[0], a[1], a[2]);
+    Isometry3::from_parts(Translation3::from(pos), rot)
 }
 
 impl Controller {
@@ -148,13 +163,7 @@ impl Controller {
         let mut info = ControlInfo::default();
         let desired = match action {
             Action::EeDelta(a) => {
-                if let Some(bounded) = bounded_lead(&self.target_pose, measured) {
-                    self.target_pose = bounded;
-                    info.lead_bounded = true;
-                }
-                let rot = euler_to_rotation(a[3], a[4], a[5]) * self.target_pose.rotation;
-                let pos = self.target_pose.translation.vector + Vector3::new(a[0], a[1], a[2]);
-                Some(Isometry3::from_parts(Translation3::from(pos), rot))
+                Some(compose_delta(&mut self.target_pose, measured, a, &mut info))
             }
             Action::EePose { position, rpy, .. } => Some(Isometry3::from_parts(
                 Translation3::new(position[0], position[1], position[2]),

@@ -13,7 +13,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::action::Action;
-use crate::controller::{bounded_lead, ControlInfo};
+use crate::controller::{compose_delta, ControlInfo};
 use crate::error::{Result, SimError};
 use crate::math::euler_to_rotation;
 
@@ -78,13 +78,7 @@ impl HandMotion {
         let mut info = ControlInfo::default();
         match action {
             Action::EeDelta(a) => {
-                if let Some(bounded) = bounded_lead(&self.target, measured) {
-                    self.target = bounded;
-                    info.lead_bounded = true;
-                }
-                let rot = euler_to_rotation(a[3], a[4], a[5]) * self.target.rotation;
-                let pos = self.target.translation.vector + Vector3::new(a[0], a[1], a[2]);
-                self.target = Isometry3::from_parts(Translation3::from(pos), rot);
+                self.target = compose_delta(&mut self.target, measured, a, &mut info);
             }
             Action::EePose { position, rpy, .. } => {
                 self.target = Isometry3::from_parts(
