@@ -71,3 +71,41 @@ pub fn pick_and_place(
     }
     Ok(rec)
 }
+
+/// What went wrong with a pick and place onto the plate at `plate_xy`, whose bottom stood at
+/// `plate_bottom`, after the world settled: a lift short of 9 cm, a grip lost or slipping in
+/// the hold, or a toy not resting on the plate near its centre.
+pub fn plate_problems(
+    world: &World,
+    object: &str,
+    rec: &Record,
+    plate_xy: [f64; 2],
+    plate_bottom: f64,
+) -> anyhow::Result<Vec<String>> {
+    let lifted = rec.z_after_lift - rec.z_start;
+    let p = world.object_pose(object)?.translation;
+    let off_centre = ((p.x - plate_xy[0]).powi(2) + (p.y - plate_xy[1]).powi(2)).sqrt();
+    let mut problems = Vec::new();
+    if lifted < 0.09 {
+        problems.push(format!("lifted only {:.1} mm", lifted * 1e3));
+    }
+    if !rec.held_throughout {
+        problems.push("lost finger contact during the hold".into());
+    }
+    if rec.hold_slip > 0.01 {
+        problems.push(format!(
+            "slipped {:.1} mm during the 2 s hold",
+            rec.hold_slip * 1e3
+        ));
+    }
+    if !world.objects_touch(object, "plate")? || off_centre > 0.05 || p.z < plate_bottom {
+        problems.push(format!(
+            "not on the plate: at ({:.3}, {:.3}, {:.3}), {:.1} mm off centre",
+            p.x,
+            p.y,
+            p.z,
+            off_centre * 1e3
+        ));
+    }
+    Ok(problems)
+}

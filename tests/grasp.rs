@@ -37,26 +37,8 @@ fn every_graspable_object_is_lifted_held_and_placed_on_the_plate() {
                 let plate_bottom = w.object_pose("plate")?.translation.z;
                 let plate_top = plate_bottom + assets().object("plate")?.height;
                 let rec = pick_and_place(&mut w, id, [PLATE_XY[0], PLATE_XY[1], plate_top], 2.0)?;
-                let lifted = rec.z_after_lift - rec.z_start;
                 w.settle(1.0)?;
-                let p = w.object_pose(id)?.translation;
-                let off_centre = ((p.x - PLATE_XY[0]).powi(2) + (p.y - PLATE_XY[1]).powi(2)).sqrt();
-                let mut problems = Vec::new();
-                if lifted < 0.09 {
-                    problems.push(format!("lifted only {:.1} mm", lifted * 1e3));
-                }
-                if !rec.held_throughout {
-                    problems.push("lost finger contact during the hold".into());
-                }
-                if rec.hold_slip > 0.01 {
-                    problems.push(format!("slipped {:.1} mm during the 2 s hold", rec.hold_slip * 1e3));
-                }
-                if !w.objects_touch(id, "plate")? || off_centre > 0.05 || p.z < plate_bottom {
-                    problems.push(format!(
-                        "not on the plate: at ({:.3}, {:.3}, {:.3}), {:.1} mm off centre, plate top {plate_top:.3}",
-                        p.x, p.y, p.z, off_centre * 1e3
-                    ));
-                }
+                let problems = plate_problems(&w, id, &rec, PLATE_XY, plate_bottom)?;
                 Ok((!problems.is_empty()).then(|| format!("{id}: {}", problems.join("; "))))
             };
             match check() {

@@ -46,23 +46,8 @@ fn the_hand_lifts_holds_and_places_every_object_the_robot_can() {
                 let plate_bottom = w.object_pose("plate")?.translation.z;
                 let plate_top = plate_bottom + assets().object("plate")?.height;
                 let rec = pick_and_place(&mut w, id, [PLATE_XY[0], PLATE_XY[1], plate_top], 2.0)?;
-                let lifted = rec.z_after_lift - rec.z_start;
                 w.settle(1.0)?;
-                let p = w.object_pose(id)?.translation;
-                let off = ((p.x - PLATE_XY[0]).powi(2) + (p.y - PLATE_XY[1]).powi(2)).sqrt();
-                let mut problems = Vec::new();
-                if lifted < 0.09 {
-                    problems.push(format!("lifted only {:.1} mm", lifted * 1e3));
-                }
-                if !rec.held_throughout {
-                    problems.push("lost finger contact during the hold".into());
-                }
-                if rec.hold_slip > 0.01 {
-                    problems.push(format!("slipped {:.1} mm in the hold", rec.hold_slip * 1e3));
-                }
-                if !w.objects_touch(id, "plate")? || off > 0.05 {
-                    problems.push(format!("not on the plate: {:.1} mm off", off * 1e3));
-                }
+                let problems = plate_problems(&w, id, &rec, PLATE_XY, plate_bottom)?;
                 Ok((!problems.is_empty())
                     .then(|| format!("{id} ({entry:?}): {}", problems.join("; "))))
             };
