@@ -37,6 +37,7 @@ use sinkbench_tasks::Task;
 use crate::dataset::stats::episode_stats;
 use crate::dataset::write::{episode_batch, episode_path, write_meta, write_parquet};
 use crate::dataset::{read, DatasetKind, Episode, EpisodeMeta, FrameRow, IMAGE_SIDE};
+use crate::results::rows::drop_partial_line;
 use crate::runner::select_tasks;
 use crate::trial::{run_trial, EmbodimentKind, RenderMode, StepRecord, TrialConfig, TrialOutcome};
 
@@ -111,8 +112,14 @@ pub struct CollectSummary {
     pub complete: bool,
 }
 
-/// The counts so far of a collection that has trials left.
-fn partial_summary(tasks: &[Task], ledger: &[LedgerLine], trials_run: usize) -> CollectSummary {
+/// The counts of a collection from its ledger: every trial run, kept or dropped (a task is
+/// never given more trials than it lacks successes, so every kept trial is in the dataset).
+fn summary(
+    tasks: &[Task],
+    ledger: &[LedgerLine],
+    trials_run: usize,
+    complete: bool,
+) -> CollectSummary {
     let mut per: BTreeMap<String, TaskCount> = tasks
         .iter()
         .map(|t| (t.id.clone(), TaskCount::default()))
@@ -131,7 +138,7 @@ fn partial_summary(tasks: &[Task], ledger: &[LedgerLine], trials_run: usize) -> 
         frames: per.values().map(|c| c.frames).sum(),
         tasks: per,
         trials_run,
-        complete: false,
+        complete,
     }
 }
 
@@ -145,7 +152,6 @@ fn read_ledger(path: &Path) -> Result<Vec<LedgerLine>> {
     let Ok(text) = std::fs::read_to_string(path) else {
         return Ok(Vec::new());
     };
-    // A line cut by an interruption is dropped; its trial runs again.
     Ok(text
         .lines()
         .filter_map(|l| serde_json::from_str(l).ok())
@@ -176,7 +182,8 @@ pub fn collect(
             );
         }
         if out.join("meta/info.json").exists() && !out.join("staging").exists() {
-            return summarize(out, &tasks, 0);
+            let ledger = read_ledger(&out.join("meta/collection_ledger.jsonl"))?;
+            return Ok(summary(&tasks, &ledger, 0, true));
         }
     } else {
         if out.join("meta/info.json").exists() {
@@ -189,17 +196,13 @@ pub fn collect(
     }
     let ledger_path = out.join("staging/ledger.jsonl");
     std::fs::create_dir_all(out.join("staging"))?;
+    // A line cut by an interruption goes; its trial runs again.
+    drop_partial_line(&ledger_path)?;
     let mut ledger = read_ledger(&ledger_path)?;
     let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&ledger_path)?;
-    // Drop a partial last line before appending after it.
-    let text = std::fs::read_to_string(&ledger_path)?;
-    if !text.is_empty() && !text.ends_with('\n') {
-        let keep = text.rfind('\n').map_or(0, |i| i + 1);
-        std::fs::write(&ledger_path, &text[..keep])?;
-    }
     let writer = Mutex::new(file);
     let config = TrialConfig {
         embodiment: opts.embodiment,
@@ -237,7 +240,7 @@ pub fn collect(
             let left = b.saturating_sub(trials_run);
             if left == 0 {
                 bar.finish_and_clear();
-                return Ok(partial_summary(&tasks, &ledger, trials_run));
+                return Ok(summary(&tasks, &ledger, trials_run, false));
             }
             todo.truncate(left);
         }
@@ -293,7 +296,7 @@ pub fn collect(
     }
     bar.finish_and_clear();
     finalize(opts, &tasks, &ledger, out)?;
-    summarize(out, &tasks, trials_run)
+    Ok(summary(&tasks, &ledger, trials_run, true))
 }
 
 fn kind(opts: &CollectOptions) -> DatasetKind {
@@ -364,30 +367,6 @@ fn finalize(
     std::fs::write(out.join("meta/collection_ledger.jsonl"), text)?;
     std::fs::remove_dir_all(out.join("staging"))?;
     Ok(())
-}
-
-fn summarize(out: &Path, tasks: &[Task], trials_run: usize) -> Result<CollectSummary> {
-    let ledger = read_ledger(&out.join("meta/collection_ledger.jsonl"))?;
-    let ds = read::Dataset::open(out)?;
-    let mut per: BTreeMap<String, TaskCount> = tasks
-        .iter()
-        .map(|t| (t.id.clone(), TaskCount::default()))
-        .collect();
-    for e in &ds.episodes {
-        let c = per.entry(e.sinkbench_task.clone()).or_default();
-        c.kept += 1;
-        c.frames += e.length;
-    }
-    for l in ledger.iter().filter(|l| !l.kept) {
-        per.entry(l.task.clone()).or_default().dropped += 1;
-    }
-    Ok(CollectSummary {
-        tasks: per,
-        episodes: ds.episodes.len(),
-        frames: ds.frames(),
-        trials_run,
-        complete: true,
-    })
 }
 
 /// A kept trial as an episode: each step's image, state, action and relabelled chain.

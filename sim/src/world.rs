@@ -108,7 +108,8 @@ impl World {
         }
         let mut q0 = [0.0; 6];
         q0.copy_from_slice(&scene.robot_qpos[..6]);
-        let finger_limits = assets.robot.left_finger.limits;
+        let gripper = GripperGeometry::from_description(&assets.robot);
+        let finger_limits = gripper.finger_limits;
         let open = scene.robot_qpos[6] > 0.5 * (finger_limits[0] + finger_limits[1]);
         let body = match &scene.embodiment {
             Embodiment::Robot => {
@@ -132,10 +133,7 @@ impl World {
                 spec.validate().map_err(SimError::Scene)?;
                 // The hand starts where the robot's gripper would.
                 let start = assets.kinematics.forward(&q0);
-                let pinch = Pinch::new(
-                    open,
-                    GripperGeometry::from_description(&assets.robot).open_gap(),
-                );
+                let pinch = Pinch::new(open, gripper.open_gap());
                 let bodies = HandBodies::insert(
                     spec,
                     &(base_pose * start),
@@ -222,7 +220,7 @@ impl World {
             physics,
             fixtures,
             body,
-            gripper: GripperGeometry::from_description(&assets.robot),
+            gripper,
             base_pose,
             objects,
             settings: settings.clone(),
@@ -253,14 +251,11 @@ impl World {
                 } => {
                     let dt = self.settings.dt();
                     let np = &self.physics.narrow_phase;
-                    let forces = bodies.pads.map(|c| contact_force(np, c).norm() / dt);
-                    let net: Vector3<f64> = bodies
-                        .colliders
-                        .iter()
-                        .map(|c| contact_force(np, *c))
-                        .sum::<Vector3<f64>>()
-                        / dt;
-                    pinch.update(dt, motion.open(), forces);
+                    // Each collider's contact force, read once: the pads' for the pinch, all
+                    // three summed for what resists the hand's motion.
+                    let pads = bodies.pads.map(|c| contact_force(np, c));
+                    let net = (contact_force(np, bodies.palm_collider) + pads[0] + pads[1]) / dt;
+                    pinch.update(dt, motion.open(), pads.map(|f| f.norm() / dt));
                     let pose = motion.substep(dt, self.base_pose.inverse_transform_vector(&net));
                     bodies.drive(
                         &mut self.physics.bodies,

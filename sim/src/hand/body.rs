@@ -52,8 +52,8 @@ pub struct HandBodies {
     fingers: [RigidBodyHandle; 2],
     /// The thumb's and the index finger's pad colliders.
     pub pads: [ColliderHandle; 2],
-    /// Every collider of the hand (palm and pads).
-    pub colliders: Vec<ColliderHandle>,
+    /// The palm's collider.
+    pub palm_collider: ColliderHandle,
     spec: HandSpec,
 }
 
@@ -118,7 +118,7 @@ impl HandBodies {
             palm,
             fingers,
             pads,
-            colliders: vec![palm_collider, pads[0], pads[1]],
+            palm_collider,
             spec: spec.clone(),
         }
     }
