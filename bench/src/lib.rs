@@ -3,7 +3,8 @@
 //! Where it sits in the data flow: it loads task suites, builds a world per trial, renders it
 //! into plain observations for a policy ([`observe`]), applies the policy's actions, scores the
 //! trial ([`trial`]), runs trials in parallel and writes results ([`runner`], [`results`]),
-//! and compares runs ([`compare`], [`stats`]). The authoring commands ([`tasks_cmd`],
+//! and compares runs ([`compare`], [`stats`]); [`collect`] records demonstrations and
+//! [`train`] trains models on them. The authoring commands ([`tasks_cmd`],
 //! [`render_cmd`]) draw tasks for their authors. It is the only crate that writes files.
 
 pub mod collect;
@@ -18,4 +19,5 @@ pub mod results;
 pub mod runner;
 pub mod stats;
 pub mod tasks_cmd;
+pub mod train;
 pub mod trial;

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod collect_cmd;
 mod demo;
 mod eval_cmd;
+mod train_cmd;
 mod vla_cmd;
 
 use sinkbench_bench::{render_cmd, tasks_cmd};
@@ -32,6 +33,9 @@ enum Command {
     Merge(eval_cmd::MergeArgs),
     /// Record the scripted expert's demonstrations (robot or human hand) as a LeRobot dataset.
     Collect(collect_cmd::CollectArgs),
+    /// Train a small OpenVLA-architecture model (openvla, ecot, ecot-gt, rad, rad-a recipes)
+    /// on collected datasets, into a checkpoint `eval` runs.
+    Train(train_cmd::TrainArgs),
     /// Look at a collected dataset: info, contact sheet, GIF.
     #[command(subcommand)]
     Dataset(collect_cmd::DatasetCmd),
@@ -83,6 +87,7 @@ fn main() -> Result<()> {
         Command::Merge(args) => eval_cmd::merge(&args),
         Command::Report(args) => eval_cmd::report(&args),
         Command::Collect(args) => collect_cmd::run(&args),
+        Command::Train(args) => train_cmd::run(&args),
         Command::Dataset(cmd) => collect_cmd::dataset(&cmd),
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),

@@ -9,6 +9,7 @@ use candle_nn::{Embedding, Linear, RmsNorm};
 
 use super::config::LlamaConfig;
 use super::error::{ModelError, Result};
+use super::kernels::Kernels;
 use super::weights::Scope;
 
 struct Attention {
@@ -55,15 +56,17 @@ pub struct Llama {
     lm_head: Linear,
     cos: Tensor,
     sin: Tensor,
+    kernels: Kernels,
 }
 
 impl Llama {
-    /// Reads `language_model.model.*` and `language_model.lm_head`.
+    /// Reads `language_model.model.*` and `language_model.lm_head`, to run `kernels`.
     pub fn load(
         s: &Scope<'_>,
         config: &LlamaConfig,
         device: &Device,
         dtype: DType,
+        kernels: Kernels,
     ) -> Result<Self> {
         let c = config;
         let (h, hd) = (c.hidden_size, c.head_dim());
@@ -112,6 +115,7 @@ impl Llama {
             sin: freqs.sin()?.to_dtype(dtype)?,
             layers,
             config: c.clone(),
+            kernels,
         })
     }
 
@@ -140,6 +144,28 @@ impl Llama {
     /// Runs `[B, T, hidden]` embeddings (`B` sequences at the same positions) after the cached
     /// positions and returns each sequence's last-position logits, `[B, vocab]` in f32.
     pub fn forward_batch(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+        let x = self.hidden_states(embeds, cache)?;
+        let t = x.dim(1)?;
+        let last = self.kernels.rms_norm(&self.norm, &x.narrow(1, t - 1, 1)?)?;
+        Ok(self
+            .lm_head
+            .forward(&last)?
+            .squeeze(1)?
+            .to_dtype(DType::F32)?)
+    }
+
+    /// The logits `[B, T, vocab]` of every position of `[B, T, hidden]` embeddings seen from
+    /// the start (teacher forcing, for training: gradients flow back through everything).
+    pub fn forward_all(&self, embeds: &Tensor) -> Result<Tensor> {
+        let mut cache = self.cache();
+        let x = self.hidden_states(embeds, &mut cache)?;
+        Ok(self
+            .lm_head
+            .forward(&self.kernels.rms_norm(&self.norm, &x)?)?)
+    }
+
+    /// The decoder layers' output `[B, T, hidden]`, before the final norm.
+    fn hidden_states(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
         let (_, t, _) = embeds.dims3()?;
         let start = cache.len;
         let max = self.config.max_position_embeddings;
@@ -156,25 +182,20 @@ impl Llama {
         for (layer, slot) in self.layers.iter().zip(cache.layers.iter_mut()) {
             let a = self.attention(
                 layer,
-                &layer.input_norm.forward(&x)?,
+                &self.kernels.rms_norm(&layer.input_norm, &x)?,
                 &cos,
                 &sin,
                 mask.as_ref(),
                 slot,
             )?;
             x = (x + a)?;
-            let h = layer.post_norm.forward(&x)?;
+            let h = self.kernels.rms_norm(&layer.post_norm, &x)?;
             let g = candle_nn::ops::silu(&layer.gate.forward(&h)?)?;
             let m = layer.down.forward(&(g * layer.up.forward(&h)?)?)?;
             x = (x + m)?;
         }
         cache.len = start + t;
-        let last = self.norm.forward(&x.narrow(1, t - 1, 1)?)?;
-        Ok(self
-            .lm_head
-            .forward(&last)?
-            .squeeze(1)?
-            .to_dtype(DType::F32)?)
+        Ok(x)
     }
 
     fn attention(
@@ -195,8 +216,8 @@ impl Llama {
         let q = split(layer.attn.q.forward(x)?, heads)?;
         let k = split(layer.attn.k.forward(x)?, kv_heads)?;
         let v = split(layer.attn.v.forward(x)?, kv_heads)?;
-        let q = candle_nn::rotary_emb::rope(&q, cos, sin)?;
-        let k = candle_nn::rotary_emb::rope(&k, cos, sin)?;
+        let q = self.kernels.rope(&q, cos, sin)?;
+        let k = self.kernels.rope(&k, cos, sin)?;
         let (k, v) = match slot.take() {
             Some((pk, pv)) => (Tensor::cat(&[&pk, &k], 2)?, Tensor::cat(&[&pv, &v], 2)?),
             None => (k, v),
@@ -210,7 +231,7 @@ impl Llama {
         if let Some(m) = mask {
             scores = scores.broadcast_add(m)?;
         }
-        let attn = candle_nn::ops::softmax_last_dim(&scores)?;
+        let attn = self.kernels.softmax_last_dim(&scores)?;
         let out = attn
             .matmul(&v.contiguous()?)?
             .transpose(1, 2)?

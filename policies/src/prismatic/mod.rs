@@ -6,7 +6,8 @@
 //! patch); the [`projector`] maps the patches into [`llama`]'s width, where they sit after BOS;
 //! [`model`] decodes greedily, alone or, through a [`batcher`], in batches across the trials
 //! running at once; [`policy`] turns the tokens into an ECoT chain (crate::ecot) and
-//! a Bridge action (crate::openvla). [`config`] and [`weights`] read the checkpoint folder.
+//! a Bridge action (crate::openvla). [`config`] and [`weights`] read the checkpoint folder;
+//! [`init`] lists the tensors of a model that starts from nothing (`sinkbench train`).
 //!
 //! The golden tests (tests/policies_golden.rs) check every stage against a tiny checkpoint of
 //! the exact architecture built with timm and transformers (policies/reference/).
@@ -14,6 +15,8 @@
 pub mod batcher;
 pub mod config;
 pub mod error;
+pub mod init;
+pub mod kernels;
 pub mod llama;
 pub mod model;
 pub mod policy;
@@ -25,5 +28,6 @@ pub mod weights;
 pub use batcher::Batcher;
 pub use config::VlaConfig;
 pub use error::ModelError;
+pub use kernels::Kernels;
 pub use model::{Generation, GenerationRequest, PrismaticVla};
 pub use policy::{checkpoint_hash, Preset, VlaOptions, VlaPolicy};

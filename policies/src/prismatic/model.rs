@@ -11,15 +11,16 @@ use tokenizers::Tokenizer;
 
 use super::config::{hint_download, VlaConfig};
 use super::error::{ModelError, Result};
+use super::kernels::Kernels;
 use super::llama::{KvCache, Llama};
 use super::preprocess::{resize_rgb, ImageTransform};
 use super::projector::Projector;
 use super::vit::{Vit, VitConfig};
 use super::weights::Weights;
 
-/// Llama-2's `▁` token, which OpenVLA's `predict_action` appends to a prompt that does not end
-/// with it.
-pub const SPACE_TOKEN: u32 = 29871;
+/// Llama-2's `▁` token (id 29871), which OpenVLA's `predict_action` appends to a prompt that
+/// does not end with it. Tokenizers without it (sinkbench's word-level ones) append nothing.
+pub const SPACE_PIECE: &str = "▁";
 
 /// A loaded checkpoint.
 pub struct PrismaticVla {
@@ -31,6 +32,8 @@ pub struct PrismaticVla {
     projector: Projector,
     llm: Llama,
     tokenizer: Tokenizer,
+    /// The id of [`SPACE_PIECE`], when the tokenizer has it.
+    space_token: Option<u32>,
     device: Device,
     dtype: DType,
 }
@@ -86,6 +89,32 @@ impl PrismaticVla {
     pub fn load_with_dtype(dir: &Path, device: &Device, dtype: DType) -> Result<Self> {
         let config = VlaConfig::load(dir)?;
         let weights = Weights::open(dir, device, dtype)?;
+        let tok_path = dir.join("tokenizer.json");
+        if !tok_path.exists() {
+            return Err(ModelError::MissingFile {
+                hint: hint_download(&tok_path),
+                path: tok_path,
+                what: "the tokenizer",
+            });
+        }
+        let tokenizer = Tokenizer::from_file(&tok_path).map_err(|e| ModelError::Tokenizer {
+            path: tok_path.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_weights(dir, config, &weights, tokenizer, Kernels::Fused)
+    }
+
+    /// Builds the model from `weights` (a checkpoint's, or a training run's `Var`s), read
+    /// under the checkpoint's key names, to run `kernels` (differentiable ones to train);
+    /// `dir` names it in errors.
+    pub fn from_weights(
+        dir: &Path,
+        config: VlaConfig,
+        weights: &Weights,
+        tokenizer: Tokenizer,
+        kernels: Kernels,
+    ) -> Result<Self> {
+        let (device, dtype) = (weights.device().clone(), weights.dtype());
         let vb = weights.scope("vision_backbone");
         let names = ["featurizer", "fused_featurizer"];
         let mut backbones = Vec::new();
@@ -97,7 +126,7 @@ impl PrismaticVla {
                 .and_then(|h| h.get(i).copied());
             let vit_config = VitConfig::infer(&s, id, config.image_sizes[i], heads)?;
             let transform = ImageTransform::for_timm_id(id, config.image_sizes[i])?;
-            backbones.push((Vit::load(&s, vit_config)?, transform));
+            backbones.push((Vit::load(&s, vit_config, kernels)?, transform));
         }
         let grids: Vec<usize> = backbones.iter().map(|(v, _)| v.config.grid()).collect();
         if grids.windows(2).any(|w| w[0] != w[1]) {
@@ -118,21 +147,11 @@ impl PrismaticVla {
         let llm = Llama::load(
             &weights.scope("language_model"),
             &config.text_config,
-            device,
+            &device,
             dtype,
+            kernels,
         )?;
-        let tok_path = dir.join("tokenizer.json");
-        if !tok_path.exists() {
-            return Err(ModelError::MissingFile {
-                hint: hint_download(&tok_path),
-                path: tok_path,
-                what: "the tokenizer",
-            });
-        }
-        let tokenizer = Tokenizer::from_file(&tok_path).map_err(|e| ModelError::Tokenizer {
-            path: tok_path.clone(),
-            message: e.to_string(),
-        })?;
+        let space_token = tokenizer.token_to_id(SPACE_PIECE);
         Ok(PrismaticVla {
             config,
             dir: dir.to_path_buf(),
@@ -140,7 +159,8 @@ impl PrismaticVla {
             projector,
             llm,
             tokenizer,
-            device: device.clone(),
+            space_token,
+            device,
             dtype,
         })
     }
@@ -189,8 +209,10 @@ impl PrismaticVla {
             .encode(prompt, true)
             .map_err(|e| self.tok_err(e))?;
         let mut ids = enc.get_ids().to_vec();
-        if ids.last() != Some(&SPACE_TOKEN) {
-            ids.push(SPACE_TOKEN);
+        if let Some(space) = self.space_token {
+            if ids.last() != Some(&space) {
+                ids.push(space);
+            }
         }
         Ok(ids)
     }
@@ -222,6 +244,37 @@ impl PrismaticVla {
         let mut cache = self.llm.cache();
         let logits = self.llm.forward_batch(&embeds, &mut cache)?;
         Ok((logits, cache))
+    }
+
+    /// Teacher-forced logits for training: each row's sequence of ids (BOS first, all rows
+    /// one length, padded by the caller) with the row's image after BOS, exactly as
+    /// [`PrismaticVla::generate`] composes them. Returns `[B, len - 1, vocab]`: entry `j`
+    /// predicts `ids[j + 1]`.
+    pub fn sequence_logits(&self, pixels: &[Tensor], ids: &[&[u32]]) -> Result<Tensor> {
+        let patches = self.projected_patches(pixels)?;
+        let text = self.llm.embed_batch(ids)?;
+        let (p, len) = (patches.dim(1)?, text.dim(1)?);
+        if len < 2 {
+            return Err(ModelError::Batch(
+                "a training sequence needs BOS and at least one more id".into(),
+            ));
+        }
+        let embeds = Tensor::cat(
+            &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, len - 1)?],
+            1,
+        )?;
+        // Position p (the last patch) predicts ids[1]; position p + j - 1 predicts ids[j].
+        Ok(self.llm.forward_all(&embeds)?.narrow(1, p, len - 1)?)
+    }
+
+    /// The tokenizer.
+    pub fn tokenizer(&self) -> &Tokenizer {
+        &self.tokenizer
+    }
+
+    /// The compute dtype.
+    pub fn dtype(&self) -> DType {
+        self.dtype
     }
 
     /// Greedy decoding of up to `max_new` tokens after the prompt, stopping at EOS.
@@ -268,6 +321,9 @@ impl PrismaticVla {
         let t0 = Instant::now();
         let (mut logits, mut cache) = self.prefill_rows(rows)?;
         let prefill_s = t0.elapsed().as_secs_f64();
+        // Each token after the first takes one more position: stop at the context's end.
+        let room = (self.llm.config.max_position_embeddings + 1).saturating_sub(cache.len());
+        let max_new = max_new.min(room);
         let t1 = Instant::now();
         let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); rows.len()];
         let mut done = vec![max_new == 0; rows.len()];

@@ -11,6 +11,7 @@ use candle_core::{Module, Tensor, D};
 use candle_nn::{LayerNorm, Linear};
 
 use super::error::{ModelError, Result};
+use super::kernels::Kernels;
 use super::weights::Scope;
 
 /// timm's LayerNorm epsilon for ViTs.
@@ -142,10 +143,11 @@ struct Block {
     fc2: Linear,
     ls2: Option<Tensor>,
     heads: usize,
+    kernels: Kernels,
 }
 
 impl Block {
-    fn load(s: &Scope<'_>, c: &VitConfig) -> Result<Self> {
+    fn load(s: &Scope<'_>, c: &VitConfig, kernels: Kernels) -> Result<Self> {
         let ls = |name: &str| -> Result<Option<Tensor>> {
             if c.layer_scale {
                 Ok(Some(s.get(&format!("{name}.scale_factor"), &[c.dim])?))
@@ -163,6 +165,7 @@ impl Block {
             fc2: s.linear("mlp.fc2", c.mlp_hidden, c.dim, true)?,
             ls2: ls("ls2")?,
             heads: c.heads,
+            kernels,
         })
     }
 
@@ -178,7 +181,7 @@ impl Block {
         let k = qkv.get(1)?.contiguous()?;
         let v = qkv.get(2)?.contiguous()?;
         let scores = (q.matmul(&k.t()?)? * (hd as f64).powf(-0.5))?;
-        let attn = candle_nn::ops::softmax_last_dim(&scores)?;
+        let attn = self.kernels.softmax_last_dim(&scores)?;
         let out = attn.matmul(&v)?.transpose(1, 2)?.reshape((b, n, dim))?;
         Ok(self.proj.forward(&out)?)
     }
@@ -190,9 +193,10 @@ impl Block {
                 None => y,
             })
         };
-        let a = scale(self.attention(&self.norm1.forward(x)?)?, &self.ls1)?;
+        let k = self.kernels;
+        let a = scale(self.attention(&k.layer_norm(&self.norm1, x)?)?, &self.ls1)?;
         let x = (x + a)?;
-        let h = self.fc1.forward(&self.norm2.forward(&x)?)?.gelu_erf()?;
+        let h = self.fc1.forward(&k.layer_norm(&self.norm2, &x)?)?.gelu_erf()?;
         let m = scale(self.fc2.forward(&h)?, &self.ls2)?;
         Ok((x + m)?)
     }
@@ -210,8 +214,8 @@ pub struct Vit {
 }
 
 impl Vit {
-    /// Reads the featurizer under `s` (e.g. `vision_backbone.featurizer`).
-    pub fn load(s: &Scope<'_>, config: VitConfig) -> Result<Self> {
+    /// Reads the featurizer under `s` (e.g. `vision_backbone.featurizer`), to run `kernels`.
+    pub fn load(s: &Scope<'_>, config: VitConfig, kernels: Kernels) -> Result<Self> {
         let c = &config;
         let p = c.patch;
         let w = s.get("patch_embed.proj.weight", &[c.dim, 3, p, p])?;
@@ -237,7 +241,7 @@ impl Vit {
         };
         // Features are taken after block depth-2: the last block is never run.
         let blocks = (0..c.depth - 1)
-            .map(|i| Block::load(&s.pp(format!("blocks.{i}")), c))
+            .map(|i| Block::load(&s.pp(format!("blocks.{i}")), c, kernels))
             .collect::<Result<Vec<_>>>()?;
         Ok(Vit {
             pos_embed: s.get("pos_embed", &[1, pos_rows, c.dim])?,

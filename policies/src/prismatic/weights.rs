@@ -2,8 +2,12 @@
 //! names (`vision_backbone.featurizer.blocks.0.attn.qkv.weight`, `language_model.model.layers.0
 //! .self_attn.q_proj.weight`, ...). Every read states the shape the architecture expects, so a
 //! mismatched checkpoint fails at load time naming the key and both shapes.
+//!
+//! The same reads serve training: [`Weights::from_tensors`] wraps in-memory tensors (candle
+//! `Var`s, `crate::prismatic` model code unchanged), so the model that trains is the model
+//! that loads, and the `Var`s saved under their keys are a checkpoint folder.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use candle_core::safetensors::MmapedSafetensors;
@@ -12,9 +16,17 @@ use candle_core::{DType, Device, Tensor};
 use super::config::{hint_download, read};
 use super::error::{ModelError, Result};
 
+/// Where the tensors live.
+enum Source {
+    /// A checkpoint folder's shards, memory-mapped.
+    Mapped(MmapedSafetensors),
+    /// Tensors already in memory (a model being trained).
+    Memory(BTreeMap<String, Tensor>),
+}
+
 /// All tensors of one checkpoint folder.
 pub struct Weights {
-    st: MmapedSafetensors,
+    source: Source,
     files: Vec<PathBuf>,
     keys: BTreeSet<String>,
     device: Device,
@@ -36,12 +48,25 @@ impl Weights {
         })?;
         let keys = st.tensors().into_iter().map(|(k, _)| k).collect();
         Ok(Weights {
-            st,
+            source: Source::Mapped(st),
             files,
             keys,
             device: device.clone(),
             dtype,
         })
+    }
+
+    /// In-memory tensors under their checkpoint keys (a model being trained: each tensor is
+    /// a `Var`'s, so the modules built from them carry its gradient). Reads return the tensor
+    /// itself when it has `dtype` already.
+    pub fn from_tensors(tensors: BTreeMap<String, Tensor>, device: &Device, dtype: DType) -> Self {
+        Weights {
+            keys: tensors.keys().cloned().collect(),
+            source: Source::Memory(tensors),
+            files: Vec::new(),
+            device: device.clone(),
+            dtype,
+        }
     }
 
     /// A view of the keys under `prefix.`.
@@ -59,8 +84,14 @@ impl Weights {
 
     /// The shape of `key` in the file.
     pub fn shape(&self, key: &str) -> Result<Vec<usize>> {
-        let view = self.st.get(key).map_err(|_| self.missing(key))?;
-        Ok(view.shape().to_vec())
+        match &self.source {
+            Source::Mapped(st) => Ok(st.get(key).map_err(|_| self.missing(key))?.shape().to_vec()),
+            Source::Memory(map) => Ok(map
+                .get(key)
+                .ok_or_else(|| self.missing(key))?
+                .dims()
+                .to_vec()),
+        }
     }
 
     /// Reads `key`, which must have `shape`.
@@ -73,11 +104,12 @@ impl Weights {
                 found,
             });
         }
-        Ok(self
-            .st
-            .load(key, &self.device)?
-            .to_dtype(self.dtype)?
-            .contiguous()?)
+        let tensor = match &self.source {
+            Source::Mapped(st) => st.load(key, &self.device)?,
+            Source::Memory(map) => map.get(key).ok_or_else(|| self.missing(key))?.clone(),
+        };
+        // Both are no-ops (the same tensor, gradient and all) when nothing needs converting.
+        Ok(tensor.to_dtype(self.dtype)?.contiguous()?)
     }
 
     fn missing(&self, key: &str) -> ModelError {
@@ -89,7 +121,9 @@ impl Weights {
             .take(4)
             .map(String::as_str)
             .collect();
-        let hint = if near.is_empty() {
+        let hint = if near.is_empty() && self.files.is_empty() {
+            "the in-memory model has no such tensor".to_string()
+        } else if near.is_empty() {
             "the checkpoint is not an OpenVLA-family (Prismatic dinosiglip + Llama-2) model, or a shard is missing".to_string()
         } else {
             format!("keys under `{parent}`: {}", near.join(", "))
@@ -109,6 +143,11 @@ impl Weights {
     /// The device tensors are read onto.
     pub fn device(&self) -> &Device {
         &self.device
+    }
+
+    /// The dtype tensors are read as.
+    pub fn dtype(&self) -> DType {
+        self.dtype
     }
 }
 

@@ -1,0 +1,100 @@
+//! One batch through the model: the frames' pixels for each backbone, their sequences padded
+//! to one length, the teacher-forced logits, and the loss, a mean over the supervised tokens
+//! (`recipe::Sequence::weights`), with the per-token losses kept for the validation figures.
+
+use anyhow::{anyhow, Result};
+use candle_core::{Tensor, D};
+use sinkbench_policies::prismatic::PrismaticVla;
+
+use super::recipe::Sequence;
+
+/// One training example: an image (at the model's input side) and its sequence.
+pub struct Example<'a> {
+    /// RGB bytes.
+    pub image: &'a [u8],
+    /// The sequence.
+    pub seq: &'a Sequence,
+}
+
+/// The forward pass of one batch.
+pub struct Forward {
+    /// Mean negative log-likelihood over the supervised tokens (a scalar with its graph).
+    pub loss: Tensor,
+    /// Per-token negative log-likelihoods `[B, L-1]` (padding included, weight 0).
+    pub nll: Tensor,
+    /// The targets' weights `[B, L-1]`, padded.
+    pub weights: Vec<Vec<f32>>,
+    /// The padded targets.
+    pub targets: Vec<Vec<u32>>,
+}
+
+/// Runs `batch` through `model`, teacher-forced.
+pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Result<Forward> {
+    if batch.is_empty() {
+        return Err(anyhow!("an empty batch"));
+    }
+    let device = model.device().clone();
+    let per_image: Vec<Vec<Tensor>> = batch
+        .iter()
+        .map(|e| model.pixel_values(e.image, side as u32, side as u32))
+        .collect::<std::result::Result<_, _>>()?;
+    let backbones = per_image[0].len();
+    let pixels = (0..backbones)
+        .map(|b| {
+            let each: Vec<&Tensor> = per_image.iter().map(|p| &p[b]).collect();
+            Tensor::cat(&each, 0)
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let len = batch.iter().map(|e| e.seq.ids.len()).max().unwrap_or(0);
+    let pad = model.eos();
+    let mut ids = Vec::with_capacity(batch.len());
+    let mut targets = Vec::with_capacity(batch.len());
+    let mut weights = Vec::with_capacity(batch.len());
+    for e in batch {
+        let mut row = e.seq.ids.clone();
+        row.resize(len, pad);
+        targets.push(row[1..].to_vec());
+        let mut w = e.seq.weights.clone();
+        w.resize(len - 1, 0.0);
+        weights.push(w);
+        ids.push(row);
+    }
+    let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
+    let logits = model.sequence_logits(&pixels, &rows)?;
+    let logp = candle_nn::ops::log_softmax(&logits, D::Minus1)?;
+    let b = batch.len();
+    let flat_t: Vec<u32> = targets.iter().flatten().copied().collect();
+    let t = Tensor::from_vec(flat_t, (b, len - 1, 1), &device)?;
+    let nll = logp.gather(&t, 2)?.squeeze(2)?.neg()?;
+    let flat_w: Vec<f32> = weights.iter().flatten().copied().collect();
+    let total: f32 = flat_w.iter().sum();
+    if total <= 0.0 {
+        return Err(anyhow!("a batch with no supervised token"));
+    }
+    let w = Tensor::from_vec(flat_w, (b, len - 1), &device)?.to_dtype(nll.dtype())?;
+    let loss = ((&nll * &w)?.sum_all()? / f64::from(total))?;
+    Ok(Forward {
+        loss,
+        nll,
+        weights,
+        targets,
+    })
+}
+
+impl Forward {
+    /// The mean loss over the tokens `pick(target, position, weight)` selects among the
+    /// supervised ones; `None` when it selects none.
+    pub fn mean_where(&self, pick: impl Fn(&[u32], usize) -> bool) -> Result<Option<(f64, f64)>> {
+        let nll = self.nll.to_dtype(candle_core::DType::F32)?.to_vec2::<f32>()?;
+        let (mut sum, mut n) = (0f64, 0f64);
+        for ((row, w), t) in nll.iter().zip(&self.weights).zip(&self.targets) {
+            for (j, (&l, &wj)) in row.iter().zip(w).enumerate() {
+                if wj > 0.0 && pick(t, j) {
+                    sum += f64::from(l) * f64::from(wj);
+                    n += f64::from(wj);
+                }
+            }
+        }
+        Ok((n > 0.0).then_some((sum, n)))
+    }
+}

@@ -1,0 +1,128 @@
+//! The training frames in memory: each frame's camera image resized to the model's input side
+//! exactly as evaluation resizes it (`prismatic::preprocess::resize_rgb`, from the 256x256
+//! observation), its texts and its action tokens; split into training and validation by
+//! episode; and the batches a step draws, from a random stream that depends only on the seed
+//! and the step (so a resumed run draws what an unbroken one would).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use sinkbench_policies::openvla::{ActionTokenizer, BRIDGE_ORIG};
+use sinkbench_policies::prismatic::preprocess::resize_rgb;
+
+use crate::dataset::read::Dataset;
+use crate::dataset::DatasetKind;
+
+/// Every `VALIDATION_EVERY`-th episode (by index, the last of each run of that many) is held
+/// out for the validation loss.
+pub const VALIDATION_EVERY: usize = 10;
+
+/// One frame as training reads it.
+#[derive(Clone, Debug)]
+pub struct RawFrame {
+    /// RGB bytes at the model's input side.
+    pub image: Vec<u8>,
+    /// The instruction.
+    pub instruction: String,
+    /// The chain, `TASK: ...`.
+    pub chain: String,
+    /// The Bridge action (robot frames).
+    pub action: Option<[f32; 7]>,
+    /// The episode's index in its dataset.
+    pub episode: usize,
+}
+
+/// Which episodes of a dataset to read.
+#[derive(Clone, Debug, Default)]
+pub struct Selection {
+    /// Only episodes of this axis (RAD-A).
+    pub axis: Option<String>,
+}
+
+/// Reads the frames of the dataset at `root`, images resized to `side`.
+pub fn load(root: &Path, side: usize, selection: &Selection) -> Result<(DatasetKind, Vec<RawFrame>)> {
+    let ds = Dataset::open(root)?;
+    let episodes: Vec<usize> = ds
+        .episodes
+        .iter()
+        .filter(|e| selection.axis.as_ref().is_none_or(|a| &e.axis == a))
+        .map(|e| e.episode_index)
+        .collect();
+    if episodes.is_empty() {
+        bail!(
+            "{}: no episodes{}",
+            root.display(),
+            selection
+                .axis
+                .as_ref()
+                .map(|a| format!(" of axis `{a}` (axes: compositional, new_object, new_scene)"))
+                .unwrap_or_default()
+        );
+    }
+    let per_episode: Vec<Vec<RawFrame>> = episodes
+        .par_iter()
+        .map(|&index| -> Result<Vec<RawFrame>> {
+            let ep = ds.episode(index)?;
+            ep.frames
+                .into_iter()
+                .map(|f| {
+                    let img = image::load_from_memory(&f.image_png)
+                        .with_context(|| format!("episode {index}: a frame's PNG"))?
+                        .to_rgb8();
+                    let (w, h) = img.dimensions();
+                    let image = resize_rgb(img.as_raw(), w, h, side as u32)?;
+                    Ok(RawFrame {
+                        image,
+                        instruction: f.instruction,
+                        chain: f.reasoning,
+                        action: f.action,
+                        episode: index,
+                    })
+                })
+                .collect()
+        })
+        .collect::<Result<_>>()?;
+    Ok((ds.kind, per_episode.into_iter().flatten().collect()))
+}
+
+/// The episodes held out for validation among `episodes` (dataset indices): every
+/// [`VALIDATION_EVERY`]-th; a dataset with fewer episodes than that but at least two holds
+/// out its last.
+pub fn validation_episodes(episodes: &[usize]) -> BTreeSet<usize> {
+    let all: BTreeSet<usize> = episodes.iter().copied().collect();
+    let every: BTreeSet<usize> = all
+        .iter()
+        .copied()
+        .filter(|e| e % VALIDATION_EVERY == VALIDATION_EVERY - 1)
+        .collect();
+    match (every.is_empty(), all.len(), all.last()) {
+        (true, n, Some(&last)) if n >= 2 => BTreeSet::from([last]),
+        _ => every,
+    }
+}
+
+/// The seven action token ids of a metric Bridge action: normalized over bridge_orig's
+/// q01..q99 (the gripper as it is), then binned as OpenVLA bins.
+pub fn action_ids(tok: &ActionTokenizer, action: &[f32; 7]) -> [u32; 7] {
+    let metric: [f64; 7] = std::array::from_fn(|i| f64::from(action[i]));
+    let norm = BRIDGE_ORIG.normalize(&metric);
+    std::array::from_fn(|i| tok.encode(norm[i]))
+}
+
+/// The indices a step trains on: `robot` draws from `0..robot_len` and `human` from
+/// `0..human_len`, with replacement, from a stream seeded by (`seed`, `step`) alone.
+pub fn draw(
+    seed: u64,
+    step: usize,
+    (robot, robot_len): (usize, usize),
+    (human, human_len): (usize, usize),
+) -> (Vec<usize>, Vec<usize>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let r = (0..robot).map(|_| rng.random_range(0..robot_len.max(1))).collect();
+    let h = (0..human).map(|_| rng.random_range(0..human_len.max(1))).collect();
+    (r, h)
+}

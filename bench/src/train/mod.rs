@@ -1,0 +1,80 @@
+//! `sinkbench train`: small OpenVLA-architecture models trained from scratch, in-tree, on the
+//! datasets `sinkbench collect` writes, by the RAD paper's recipes.
+//!
+//! Where it sits in the data flow: [`data`] reads the robot (and human-hand) datasets into
+//! memory; [`vocab`] builds a tokenizer from their texts; [`recipe`] turns each frame into a
+//! training sequence and its loss mask; [`size`] and `prismatic::init` give the architecture's
+//! tensors, which [`params`] makes into candle `Var`s; the model is the very
+//! `prismatic::PrismaticVla` that evaluation loads, built over those `Var`s; [`batch`] runs a
+//! batch teacher-forced, [`optim`] updates, [`run`] loops, saves and resumes, and [`curves`]
+//! draws the losses. The output folder is a checkpoint: `sinkbench eval --policy ecot
+//! --checkpoint DIR`.
+
+pub mod batch;
+pub mod curves;
+pub mod data;
+pub mod optim;
+pub mod params;
+pub mod recipe;
+pub mod run;
+pub mod size;
+pub mod vocab;
+
+use std::path::PathBuf;
+
+pub use optim::OptimSettings;
+pub use recipe::Recipe;
+pub use run::{train, TrainSummary};
+pub use size::ModelSize;
+
+/// Everything that decides a training run (and must match when it resumes).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainOptions {
+    /// The recipe.
+    pub recipe: Recipe,
+    /// The robot dataset.
+    pub robot: PathBuf,
+    /// The human-hand dataset (recipes `ecot-gt`, `rad`, `rad-a`).
+    pub human: Option<PathBuf>,
+    /// RAD-A's axis: only human episodes of it are used.
+    pub axis: Option<String>,
+    /// The model size.
+    pub size: ModelSize,
+    /// Seed of the initialisation and of the batches.
+    pub seed: u64,
+    /// Optimizer updates in all.
+    pub steps: usize,
+    /// Frames per batch.
+    pub batch: usize,
+    /// Share of each batch drawn from the human videos, for recipes that use them.
+    pub human_fraction: f64,
+    /// The optimizer.
+    pub optim: OptimSettings,
+    /// Steps between validation losses.
+    pub eval_every: usize,
+    /// Steps between saved checkpoints (and at the last step).
+    pub save_every: usize,
+    /// Validation frames (robot, and as many human).
+    pub val_frames: usize,
+}
+
+impl TrainOptions {
+    /// The defaults for a recipe and size (what `sinkbench train` uses unless told).
+    pub fn new(recipe: Recipe, robot: PathBuf, size: ModelSize) -> Self {
+        TrainOptions {
+            recipe,
+            robot,
+            human: None,
+            axis: None,
+            size,
+            seed: 0,
+            steps: 1000,
+            batch: 16,
+            human_fraction: 0.25,
+            optim: OptimSettings::default(),
+            eval_every: 50,
+            save_every: 100,
+            val_frames: 64,
+        }
+    }
+}

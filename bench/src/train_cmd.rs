@@ -1,0 +1,109 @@
+//! `sinkbench train`: the command line of [`sinkbench_bench::train`].
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use sinkbench_bench::policy_spec::model_device;
+use sinkbench_bench::train::{train, ModelSize, OptimSettings, Recipe, TrainOptions};
+
+/// `sinkbench train` options.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// The recipe: openvla (actions only), ecot (chain then action), ecot-gt (+ the human
+    /// videos' hand location), rad (+ their whole chain), rad-a (rad, one axis's videos).
+    #[arg(long, value_enum)]
+    pub recipe: Recipe,
+    /// The robot dataset (`sinkbench collect --embodiment robot`).
+    #[arg(long)]
+    pub robot: PathBuf,
+    /// The human-hand dataset (`sinkbench collect --embodiment hand`): ecot-gt, rad, rad-a.
+    #[arg(long)]
+    pub human: Option<PathBuf>,
+    /// rad-a: the axis whose human videos it trains on.
+    #[arg(long, value_parser = ["compositional", "new_object", "new_scene"])]
+    pub axis: Option<String>,
+    /// Model size: tiny (tests, seconds) or small (the experiment's).
+    #[arg(long = "config", value_enum, default_value = "small")]
+    pub size: ModelSize,
+    /// Seed of the initialisation and the batches.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Optimizer steps.
+    #[arg(long, default_value_t = 1000)]
+    pub steps: usize,
+    /// Frames per batch.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Share of each batch drawn from the human videos (recipes that use them).
+    #[arg(long, default_value_t = 0.25)]
+    pub human_fraction: f64,
+    /// Peak learning rate (AdamW).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Linear warmup steps (then cosine decay to a tenth).
+    #[arg(long, default_value_t = 100)]
+    pub warmup: usize,
+    /// Steps between validation losses.
+    #[arg(long, default_value_t = 50)]
+    pub eval_every: usize,
+    /// Steps between saved checkpoints (a rerun resumes from the last).
+    #[arg(long, default_value_t = 100)]
+    pub save_every: usize,
+    /// Where the checkpoint goes (`sinkbench eval --checkpoint DIR`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// cpu, or cuda[:N] when built with the cuda feature.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `sinkbench train`.
+pub fn run(a: &TrainArgs) -> Result<()> {
+    let mut opts = TrainOptions::new(a.recipe, a.robot.clone(), a.size);
+    opts.human = a.human.clone();
+    opts.axis = a.axis.clone();
+    opts.seed = a.seed;
+    opts.steps = a.steps;
+    opts.batch = a.batch;
+    opts.human_fraction = a.human_fraction;
+    opts.optim = OptimSettings {
+        lr: a.lr,
+        warmup: a.warmup,
+        ..OptimSettings::default()
+    };
+    opts.eval_every = a.eval_every;
+    opts.save_every = a.save_every;
+    let device = model_device(&a.device)?;
+    let s = train(&opts, &a.out, &device, !a.quiet).context("train failed")?;
+    println!(
+        "{}: {} {} seed {}: {} steps{} · {:.2} M parameters · vocabulary {} · frames robot {}+{} human {}+{} (train+validation)",
+        s.out.display(),
+        a.recipe,
+        a.size.name(),
+        a.seed,
+        s.steps,
+        if s.resumed_from > 0 { format!(" (resumed at {})", s.resumed_from) } else { String::new() },
+        s.params as f64 / 1e6,
+        s.vocab,
+        s.frames[0],
+        s.frames[1],
+        s.frames[2],
+        s.frames[3],
+    );
+    let f = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+    println!(
+        "loss {:.3} (last 20 steps) · validation {} (actions {}, human {}) · {:.0} s · evaluate: sinkbench eval --policy {} --checkpoint {}",
+        s.final_loss,
+        f(s.final_val[0]),
+        f(s.final_val[1]),
+        f(s.final_val[2]),
+        s.seconds,
+        a.recipe.policy(),
+        s.out.display()
+    );
+    Ok(())
+}
