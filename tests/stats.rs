@@ -88,3 +88,43 @@ proptest! {
         prop_assert!((p - paired_permutation(&b, &a, 500, seed)).abs() < 1e-12);
     }
 }
+
+#[test]
+fn mmrv_and_pearson_follow_simplerenvs_definitions() {
+    use sinkbench_bench::agreement::{mmrv, pearson};
+    // Worked by hand: item 1 and item 2 swap order (real margin 0.5), item 0 is right.
+    let (sim, real) = ([0.9, 0.5, 0.6], [0.8, 0.7, 0.2]);
+    assert!(close(mmrv(&sim, &real), 1.0 / 3.0, 1e-12));
+    // A tie in simulation against an order in reality is a violation (strict comparisons),
+    // counted from the side whose real score is higher: (0 + 0.3) / 2.
+    assert!(close(mmrv(&[0.5, 0.5], &[0.3, 0.6]), 0.15, 1e-12));
+    // Right order everywhere: no violation, whatever the gaps.
+    assert_eq!(mmrv(&[0.1, 0.2, 0.3], &[0.2, 0.5, 0.9]), 0.0);
+    // Pearson of (1, 2, 3) and (2, 5, 9): 7 / sqrt(2 * 24.667).
+    let r = pearson(&[0.1, 0.2, 0.3], &[0.2, 0.5, 0.9]).unwrap();
+    assert!(close(r, 7.0 / (2.0f64 * (74.0 / 3.0)).sqrt(), 1e-9), "{r}");
+    assert!(close(pearson(&[1.0, 2.0], &[2.0, 1.0]).unwrap(), -1.0, 1e-12));
+    assert_eq!(pearson(&[0.5, 0.5], &[0.5, 0.5]), Some(1.0));
+    assert_eq!(pearson(&[0.5, 0.5], &[0.1, 0.9]), None);
+}
+
+#[test]
+fn trials_for_power_matches_the_textbook_and_the_exact_binomial_power() {
+    // 50% against 80%: 39 per arm (the usual two-proportion sample size, alpha 0.05
+    // two-sided, 80% power, no continuity correction); 65% against 85%: 73.
+    assert_eq!(trials_for_power(0.5, 0.8), Some(39));
+    assert_eq!(trials_for_power(0.8, 0.5), Some(39));
+    assert_eq!(trials_for_power(0.65, 0.85), Some(73));
+    assert_eq!(trials_for_power(0.4, 0.4), None);
+    // The exact power of the z-test at that size, over every pair of binomial outcomes, is
+    // about 80%; at a quarter of it, far less; the 10 real trials of the paper detect only
+    // differences of about 0.5.
+    for (p1, p2) in [(0.5, 0.8), (0.65, 0.85), (0.2, 0.6)] {
+        let n = trials_for_power(p1, p2).unwrap();
+        let power = exact_power(n, p1, p2);
+        assert!((0.74..0.88).contains(&power), "{p1} vs {p2}: n {n}, exact power {power}");
+        assert!(exact_power(n / 4, p1, p2) < 0.45);
+    }
+    assert!(trials_for_power(0.3, 0.8).unwrap() <= 16);
+    assert!(trials_for_power(0.3, 0.5).unwrap() > 80);
+}

@@ -123,5 +123,60 @@ pub fn detectable_difference(n: usize, p: f64) -> f64 {
         return 1.0;
     }
     let sd = (2.0 * p.max(0.05) * (1.0 - p.min(0.95))).sqrt();
-    ((Z95 + 0.841_621_233_572_914_3) * sd / (n as f64).sqrt()).min(1.0)
+    ((Z95 + Z80) * sd / (n as f64).sqrt()).min(1.0)
+}
+
+/// Trials per arm that a two-sided two-proportion z-test at level 0.05 needs to detect rates
+/// `p1` against `p2` with 80% power (Fleiss' formula without continuity correction: the
+/// textbook sample size for comparing two success rates). Unpaired, so conservative for
+/// paired trials whose outcomes go together. `None` when the rates are equal.
+pub fn trials_for_power(p1: f64, p2: f64) -> Option<usize> {
+    let d = (p1 - p2).abs();
+    if d < 1e-12 {
+        return None;
+    }
+    let pbar = (p1 + p2) / 2.0;
+    let a = Z95 * (2.0 * pbar * (1.0 - pbar)).sqrt();
+    let b = Z80 * (p1 * (1.0 - p1) + p2 * (1.0 - p2)).sqrt();
+    Some(((a + b).powi(2) / (d * d)).ceil().max(1.0) as usize)
+}
+
+/// The standard normal's 80th percentile (`z` for 80% power).
+pub const Z80: f64 = 0.841_621_233_572_914_3;
+
+/// The exact power of the two-sided pooled two-proportion z-test at level 0.05 with `n`
+/// trials per arm and true rates `p1`, `p2`: the probability, summed over every pair of
+/// binomial outcomes, that the test rejects. The check on [`trials_for_power`].
+pub fn exact_power(n: usize, p1: f64, p2: f64) -> f64 {
+    let pmf = |p: f64| -> Vec<f64> {
+        // Binomial probabilities by the recurrence, in log space for large n.
+        let ln_c = |k: usize| -> f64 {
+            (1..=k).map(|i| ((n - k + i) as f64 / i as f64).ln()).sum::<f64>()
+        };
+        (0..=n)
+            .map(|k| {
+                if p <= 0.0 {
+                    return if k == 0 { 1.0 } else { 0.0 };
+                }
+                if p >= 1.0 {
+                    return if k == n { 1.0 } else { 0.0 };
+                }
+                (ln_c(k) + k as f64 * p.ln() + (n - k) as f64 * (1.0 - p).ln()).exp()
+            })
+            .collect()
+    };
+    let (a, b) = (pmf(p1), pmf(p2));
+    let nf = n as f64;
+    let mut power = 0.0;
+    for (k1, pa) in a.iter().enumerate() {
+        for (k2, pb) in b.iter().enumerate() {
+            let pooled = (k1 + k2) as f64 / (2.0 * nf);
+            let se = (pooled * (1.0 - pooled) * 2.0 / nf).sqrt();
+            let diff = (k1 as f64 - k2 as f64) / nf;
+            if se > 0.0 && (diff / se).abs() > Z95 {
+                power += pa * pb;
+            }
+        }
+    }
+    power
 }

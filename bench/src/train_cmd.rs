@@ -56,6 +56,9 @@ pub struct TrainArgs {
     /// cpu, or cuda[:N] when built with the cuda feature.
     #[arg(long, default_value = "cpu")]
     pub device: String,
+    /// Stop this sitting after this step (saved); a rerun with the same options goes on.
+    #[arg(long)]
+    pub stop_after: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -78,14 +81,15 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;
     let device = model_device(&a.device)?;
-    let s = train(&opts, &a.out, &device, !a.quiet).context("train failed")?;
+    let s = train(&opts, &a.out, &device, !a.quiet, a.stop_after).context("train failed")?;
     println!(
-        "{}: {} {} seed {}: {} steps{} · {:.2} M parameters · vocabulary {} · frames robot {}+{} human {}+{} (train+validation)",
+        "{}: {} {} seed {}: {} of {} steps{} · {:.2} M parameters · vocabulary {} · frames robot {}+{} human {}+{} (train+validation)",
         s.out.display(),
         a.recipe,
         a.size.name(),
         a.seed,
         s.steps,
+        a.steps,
         if s.resumed_from > 0 { format!(" (resumed at {})", s.resumed_from) } else { String::new() },
         s.params as f64 / 1e6,
         s.vocab,

@@ -33,7 +33,6 @@ pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Resu
     if batch.is_empty() {
         return Err(anyhow!("an empty batch"));
     }
-    let device = model.device().clone();
     let per_image: Vec<Vec<Tensor>> = batch
         .iter()
         .map(|e| model.pixel_values(e.image, side as u32, side as u32))
@@ -61,24 +60,37 @@ pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Resu
     }
     let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
     let logits = model.sequence_logits(&pixels, &rows)?;
-    let logp = candle_nn::ops::log_softmax(&logits, D::Minus1)?;
-    let b = batch.len();
-    let flat_t: Vec<u32> = targets.iter().flatten().copied().collect();
-    let t = Tensor::from_vec(flat_t, (b, len - 1, 1), &device)?;
-    let nll = logp.gather(&t, 2)?.squeeze(2)?.neg()?;
-    let flat_w: Vec<f32> = weights.iter().flatten().copied().collect();
-    let total: f32 = flat_w.iter().sum();
-    if total <= 0.0 {
-        return Err(anyhow!("a batch with no supervised token"));
-    }
-    let w = Tensor::from_vec(flat_w, (b, len - 1), &device)?.to_dtype(nll.dtype())?;
-    let loss = ((&nll * &w)?.sum_all()? / f64::from(total))?;
+    let (loss, nll) = weighted_nll(&logits, &targets, &weights)?;
     Ok(Forward {
         loss,
         nll,
         weights,
         targets,
     })
+}
+
+/// The loss of logits `[B, L-1, vocab]` against `targets` `[B][L-1]`: the mean negative
+/// log-likelihood over the positions with weight > 0, weighted; and the per-position
+/// negative log-likelihoods `[B, L-1]`. Positions of weight 0 get no gradient.
+pub fn weighted_nll(
+    logits: &Tensor,
+    targets: &[Vec<u32>],
+    weights: &[Vec<f32>],
+) -> Result<(Tensor, Tensor)> {
+    let (b, l, _) = logits.dims3()?;
+    let device = logits.device();
+    let logp = candle_nn::ops::log_softmax(logits, D::Minus1)?;
+    let flat_t: Vec<u32> = targets.iter().flatten().copied().collect();
+    let t = Tensor::from_vec(flat_t, (b, l, 1), device)?;
+    let nll = logp.gather(&t, 2)?.squeeze(2)?.neg()?;
+    let flat_w: Vec<f32> = weights.iter().flatten().copied().collect();
+    let total: f32 = flat_w.iter().sum();
+    if total <= 0.0 {
+        return Err(anyhow!("a batch with no supervised token"));
+    }
+    let w = Tensor::from_vec(flat_w, (b, l), device)?.to_dtype(nll.dtype())?;
+    let loss = ((&nll * &w)?.sum_all()? / f64::from(total))?;
+    Ok((loss, nll))
 }
 
 impl Forward {

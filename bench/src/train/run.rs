@@ -67,8 +67,15 @@ struct Split {
     val: Vec<(usize, Sequence)>,
 }
 
-/// Trains `opts` into `out` (resuming what is there), with a progress bar when `progress`.
-pub fn train(opts: &TrainOptions, out: &Path, device: &Device, progress: bool) -> Result<TrainSummary> {
+/// Trains `opts` into `out` (resuming what is there), with a progress bar when `progress`;
+/// with `until`, this sitting stops (saved) after that step, and a later call goes on.
+pub fn train(
+    opts: &TrainOptions,
+    out: &Path,
+    device: &Device,
+    progress: bool,
+    until: Option<usize>,
+) -> Result<TrainSummary> {
     check(opts)?;
     std::fs::create_dir_all(out.join("train"))
         .with_context(|| format!("creating {}", out.display()))?;
@@ -189,7 +196,8 @@ pub fn train(opts: &TrainOptions, out: &Path, device: &Device, progress: bool) -
             &robot[i].image
         }
     };
-    for step in start..opts.steps {
+    let stop = until.unwrap_or(opts.steps).min(opts.steps);
+    for step in start..stop {
         let ts = Instant::now();
         let (ri, hi) = data::draw(
             opts.seed,
@@ -238,6 +246,18 @@ pub fn train(opts: &TrainOptions, out: &Path, device: &Device, progress: bool) -
                 row.val_human_loss = validate(&model, &split_human, &human, opts, spec.image, false)?.0;
             }
         }
+        if progress && bar.is_hidden() && row.val_loss.is_some() {
+            // No terminal (a log file): a line at each validation instead of the bar.
+            let left = t0.elapsed().as_secs_f64() / (done - start) as f64 * (stop - done) as f64;
+            eprintln!(
+                "step {done}/{} loss {loss:.3} val {:.3} (actions {:.3}) · {:.1} samples/s · {:.0} s left",
+                opts.steps,
+                row.val_loss.unwrap_or(f64::NAN),
+                row.val_action_loss.unwrap_or(f64::NAN),
+                row.samples_per_s,
+                left
+            );
+        }
         bar.set_message(format!(
             "loss {loss:.3}{} · {:.1} samples/s",
             row.val_loss.map(|v| format!(" (val {v:.3})")).unwrap_or_default(),
@@ -245,7 +265,7 @@ pub fn train(opts: &TrainOptions, out: &Path, device: &Device, progress: bool) -
         ));
         bar.set_position(done as u64);
         rows.push(row);
-        if done % opts.save_every == 0 || done == opts.steps {
+        if done % opts.save_every == 0 || done == stop {
             save(out, &params, &opt, done)?;
             curves::write(&csv_path, &rows)?;
             curves::plot(
@@ -260,7 +280,7 @@ pub fn train(opts: &TrainOptions, out: &Path, device: &Device, progress: bool) -
     let last_val = |f: fn(&LossRow) -> Option<f64>| rows.iter().rev().find_map(f);
     Ok(TrainSummary {
         out: out.to_path_buf(),
-        steps: opts.steps,
+        steps: stop.max(start),
         resumed_from: start,
         params: params.count(),
         vocab,

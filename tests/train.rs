@@ -1,0 +1,354 @@
+//! `sinkbench train`: the tiny configuration learns (falling loss) from small collected
+//! datasets; the recipes supervise what the RAD paper says (loss masks, and the gradient they
+//! let through); training is deterministic and resumes to the same bytes; the checkpoint
+//! reloads through the evaluation loader to the same tokens, and runs through `eval`.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use candle_core::{DType, Device, Tensor, Var};
+use common::assets;
+use sinkbench_bench::collect::{collect, CollectOptions};
+use sinkbench_bench::train::batch::weighted_nll;
+use sinkbench_bench::train::curves;
+use sinkbench_bench::train::data::{self, Selection};
+use sinkbench_bench::train::params::Params;
+use sinkbench_bench::train::recipe::{FrameText, SequenceBuilder};
+use sinkbench_bench::train::{train, ModelSize, OptimSettings, Recipe, TrainOptions};
+use sinkbench_bench::trial::EmbodimentKind;
+use sinkbench_policies::openvla::ActionTokenizer;
+use sinkbench_policies::prismatic::init::param_specs;
+use sinkbench_policies::prismatic::weights::Weights;
+use sinkbench_policies::prismatic::{Kernels, PrismaticVla, VlaConfig};
+use tokenizers::Tokenizer;
+
+const TASK_ROBOT: &str = "train_put_carrot_on_plate";
+const TASK_HAND: &str = "human_put_bottle_on_plate";
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sinkbench-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Small robot and hand datasets, collected once per test binary.
+fn datasets() -> &'static (PathBuf, PathBuf) {
+    static DATA: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    DATA.get_or_init(|| {
+        let dir = scratch("data");
+        let get = |embodiment, suite: &str, task: &str, name: &str, seed| {
+            let opts = CollectOptions {
+                suites: vec![root().join(suite)],
+                tasks: vec![task.to_string()],
+                embodiment,
+                episodes_per_task: 3,
+                max_attempts: 8,
+                seed,
+                track_noise_px: 1.5,
+                track_noise_m: 0.002,
+            };
+            let out = dir.join(name);
+            collect(&opts, assets(), 2, None, &out).expect("collects");
+            out
+        };
+        (
+            get(EmbodimentKind::Robot, "tasks/train/robot.yaml", TASK_ROBOT, "robot", 1000),
+            get(EmbodimentKind::Hand, "tasks/train/human.yaml", TASK_HAND, "hand", 2000),
+        )
+    })
+}
+
+fn tiny(recipe: Recipe, steps: usize) -> TrainOptions {
+    let (robot, hand) = datasets();
+    let mut o = TrainOptions::new(recipe, robot.clone(), ModelSize::Tiny);
+    if recipe.uses_human() {
+        o.human = Some(hand.clone());
+    }
+    o.steps = steps;
+    o.batch = 8;
+    o.eval_every = 10;
+    o.save_every = 10;
+    o.val_frames = 16;
+    o.optim = OptimSettings {
+        lr: 3e-3,
+        warmup: 5,
+        ..OptimSettings::default()
+    };
+    o
+}
+
+/// A trained tiny `rad` checkpoint, made once.
+fn trained() -> &'static PathBuf {
+    static CKPT: OnceLock<PathBuf> = OnceLock::new();
+    CKPT.get_or_init(|| {
+        let out = scratch("rad");
+        train(&tiny(Recipe::Rad, 60), &out, &Device::Cpu, false, None).expect("trains");
+        out
+    })
+}
+
+#[test]
+fn the_tiny_model_learns() {
+    let out = trained();
+    let rows = curves::read(&out.join("train/loss.csv"), usize::MAX).unwrap();
+    assert_eq!(rows.len(), 60);
+    let first = rows[0].loss;
+    let last: f64 = rows[55..].iter().map(|r| r.loss).sum::<f64>() / 5.0;
+    // From about ln(vocabulary) to well below it: the template and the action bins are learnt.
+    assert!(first > 5.0, "starts near uniform over the vocabulary: {first}");
+    assert!(last < first - 2.0, "the loss falls: {first} -> {last}");
+    let val: Vec<f64> = rows.iter().filter_map(|r| r.val_loss).collect();
+    assert!(val.len() >= 2 && val.last() < val.first(), "validation falls: {val:?}");
+    assert!(rows.iter().any(|r| r.val_human_loss.is_some()), "rad validates on human frames");
+    assert!(out.join("train/loss.png").exists());
+    for f in ["config.json", "tokenizer.json", "model.safetensors"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+/// A checkpoint folder's model built over `Var`s, as training builds it.
+fn var_model(dir: &Path) -> PrismaticVla {
+    let config = VlaConfig::load(dir).unwrap();
+    let tokenizer = Tokenizer::from_file(dir.join("tokenizer.json")).unwrap();
+    let spec = ModelSize::Tiny.spec();
+    let params = Params::init(&param_specs(&config, &spec.vits()), 0, &Device::Cpu).unwrap();
+    params.load(&dir.join("model.safetensors"), &Device::Cpu).unwrap();
+    let weights = Weights::from_tensors(params.tensors(), &Device::Cpu, DType::F32);
+    PrismaticVla::from_weights(dir, config, &weights, tokenizer, Kernels::Differentiable).unwrap()
+}
+
+#[test]
+fn the_checkpoint_reloads_to_the_same_tokens() {
+    let dir = trained();
+    let loaded = PrismaticVla::load(dir, &Device::Cpu).unwrap();
+    let training = var_model(dir);
+    let (robot, _) = datasets();
+    let (_, frames) = data::load(robot, 256, &Selection::default()).unwrap();
+    let prompt = sinkbench_policies::ecot::prompt::ecot_prompt(&frames[0].instruction);
+    for frame in [&frames[0], &frames[100]] {
+        let gen = |m: &PrismaticVla| {
+            let px = m.pixel_values(&frame.image, 256, 256).unwrap();
+            let ids = m.prompt_ids(&prompt).unwrap();
+            let (logits, _) = m.prefill(&px, &ids).unwrap();
+            (m.generate(&px, &ids, 40).unwrap().tokens, logits.to_vec1::<f32>().unwrap())
+        };
+        let (a, la) = gen(&loaded);
+        let (b, lb) = gen(&training);
+        assert_eq!(a, b, "fused and differentiable kernels, loaded and in-memory weights");
+        let worst = la.iter().zip(&lb).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max);
+        assert!(worst < 1e-3, "first-step logits differ by {worst}");
+        assert!(a.len() > 5, "it generates: {a:?}");
+    }
+}
+
+/// The ids and weights of a robot and a human frame under `recipe`.
+fn sequences(recipe: Recipe) -> (Tokenizer, Vec<sinkbench_bench::train::recipe::Sequence>) {
+    let tok = Tokenizer::from_file(trained().join("tokenizer.json")).unwrap();
+    let (robot, hand) = datasets();
+    let (_, r) = data::load(robot, 8, &Selection::default()).unwrap();
+    let (_, h) = data::load(hand, 8, &Selection::default()).unwrap();
+    let b = SequenceBuilder::new(&tok).unwrap();
+    let at = ActionTokenizer::new(tok.get_vocab_size(true) as u32);
+    let mut out = Vec::new();
+    for f in [&r[3], &r[40]] {
+        let text = FrameText {
+            instruction: &f.instruction,
+            chain: &f.chain,
+            action: f.action.map(|a| data::action_ids(&at, &a)),
+        };
+        out.push(b.robot(recipe, &text).unwrap());
+    }
+    if recipe.uses_human() {
+        for f in [&h[3], &h[40]] {
+            let text = FrameText {
+                instruction: &f.instruction,
+                chain: &f.chain,
+                action: None,
+            };
+            out.push(b.human(recipe, &text).unwrap());
+        }
+    }
+    (tok, out)
+}
+
+#[test]
+fn each_recipe_supervises_what_the_paper_says() {
+    let is_action = |tok: &Tokenizer, id: u32| id as usize >= tok.get_vocab_size(true) - 256;
+    for recipe in [Recipe::Openvla, Recipe::Ecot, Recipe::EcotGt, Recipe::Rad] {
+        let (tok, seqs) = sequences(recipe);
+        let robot = &seqs[0];
+        let sup: Vec<u32> = robot.supervised().collect();
+        // Robot frames: the answer, 7 action tokens and EOS, never the prompt.
+        assert_eq!(*sup.last().unwrap(), 2, "{recipe}: EOS is supervised");
+        assert_eq!(sup.iter().filter(|&&i| is_action(&tok, i)).count(), 7, "{recipe}");
+        let text = tok.decode(&sup, false).unwrap();
+        assert!(!text.contains("USER") && !text.contains("What action"), "{recipe}: {text}");
+        if recipe == Recipe::Openvla {
+            assert_eq!(sup.len(), 8, "openvla: the action and EOS only");
+        } else {
+            assert!(text.contains("GRIPPER POSITION:") && text.contains(" ACTION:"), "{text}");
+        }
+        if !recipe.uses_human() {
+            continue;
+        }
+        for human in &seqs[2..] {
+            let sup: Vec<u32> = human.supervised().collect();
+            assert!(sup.iter().all(|&i| !is_action(&tok, i)), "{recipe}: no action on human frames");
+            assert!(!sup.contains(&2), "{recipe}: no EOS, so the model goes on to act");
+            let text = tok.decode(&sup, true).unwrap();
+            let chain = tok.decode(&human.ids, true).unwrap();
+            let gripper = chain.rsplit("GRIPPER POSITION:").next().unwrap().trim_end_matches(" ACTION:");
+            match recipe {
+                Recipe::EcotGt => assert_eq!(text, gripper, "ecot-gt: the hand's location only"),
+                _ => {
+                    assert!(text.starts_with(" ") && text.contains("PLAN:") && text.ends_with(" ACTION:"), "{text}");
+                    assert!(chain.ends_with(&text), "rad: the whole answer");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn gradient_reaches_only_the_supervised_positions() {
+    for recipe in [Recipe::EcotGt, Recipe::Rad] {
+        let (tok, seqs) = sequences(recipe);
+        let human = &seqs[2..];
+        let l = human.iter().map(|s| s.ids.len()).max().unwrap() - 1;
+        let v = tok.get_vocab_size(true) + 64;
+        let targets: Vec<Vec<u32>> = human
+            .iter()
+            .map(|s| {
+                let mut t = s.ids[1..].to_vec();
+                t.resize(l, 2);
+                t
+            })
+            .collect();
+        let weights: Vec<Vec<f32>> = human
+            .iter()
+            .map(|s| {
+                let mut w = s.weights.clone();
+                w.resize(l, 0.0);
+                w
+            })
+            .collect();
+        let logits = Var::from_tensor(
+            &Tensor::randn(0f32, 1.0, (human.len(), l, v), &Device::Cpu).unwrap(),
+        )
+        .unwrap();
+        let (loss, _) = weighted_nll(logits.as_tensor(), &targets, &weights).unwrap();
+        let grad = loss.backward().unwrap();
+        let g = grad.get(&logits).unwrap().abs().unwrap().sum(2).unwrap().to_vec2::<f32>().unwrap();
+        for (row, (gr, w)) in g.iter().zip(&weights).enumerate() {
+            for (j, (&gj, &wj)) in gr.iter().zip(w).enumerate() {
+                let target = targets[row][j];
+                if wj > 0.0 {
+                    assert!(gj > 0.0, "{recipe}: row {row} position {j} is supervised");
+                } else {
+                    assert_eq!(gj, 0.0, "{recipe}: row {row} position {j} (id {target}) gets gradient");
+                }
+                if gj > 0.0 && recipe == Recipe::Rad {
+                    assert!((target as usize) < tok.get_vocab_size(true) - 256, "an action token");
+                }
+            }
+        }
+        let supervised: usize = weights.iter().flatten().filter(|w| **w > 0.0).count();
+        match recipe {
+            // Two frames' `[x, y]`: five pieces each.
+            Recipe::EcotGt => assert_eq!(supervised, 10),
+            _ => assert!(supervised > 150, "{supervised}"),
+        }
+    }
+}
+
+#[test]
+fn training_is_deterministic_and_resumes_to_the_same_bytes() {
+    let opts = tiny(Recipe::EcotGt, 12);
+    let (a, b) = (scratch("det-a"), scratch("det-b"));
+    train(&opts, &a, &Device::Cpu, false, None).unwrap();
+    // B: interrupted after 5 steps (a save at 5), then resumed to the end.
+    let first = train(&opts, &b, &Device::Cpu, false, Some(5)).unwrap();
+    assert_eq!(first.steps, 5);
+    let second = train(&opts, &b, &Device::Cpu, false, None).unwrap();
+    assert_eq!(second.resumed_from, 5);
+    for f in ["model.safetensors", "tokenizer.json", "config.json", "train/ckpt/optimizer.safetensors"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs after resuming"
+        );
+    }
+    let rows = |d: &Path| -> Vec<(usize, f64, Option<f64>)> {
+        curves::read(&d.join("train/loss.csv"), usize::MAX)
+            .unwrap()
+            .into_iter()
+            .map(|r| (r.step, r.loss, r.val_loss))
+            .collect()
+    };
+    assert_eq!(rows(&a), rows(&b));
+    assert_eq!(rows(&a).len(), 12);
+    // Other options on the same folder are refused, naming the difference.
+    let mut other = opts.clone();
+    other.seed = 1;
+    let err = train(&other, &b, &Device::Cpu, false, None).unwrap_err().to_string();
+    assert!(err.contains("seed: was 0, now 1"), "{err}");
+    // Another seed gives other weights.
+    let c = scratch("det-c");
+    train(&other, &c, &Device::Cpu, false, Some(2)).unwrap();
+    let load = |d: &Path| {
+        let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
+        t["language_model.lm_head.weight"].flatten_all().unwrap().to_vec1::<f32>().unwrap()
+    };
+    assert_ne!(load(&a), load(&c));
+}
+
+#[test]
+fn bad_options_are_refused_with_a_hint() {
+    let mut o = tiny(Recipe::Rad, 1);
+    o.human = None;
+    let err = train(&o, &scratch("bad1"), &Device::Cpu, false, None).unwrap_err().to_string();
+    assert!(err.contains("--human"), "{err}");
+    let mut o = tiny(Recipe::RadA, 1);
+    o.axis = None;
+    let err = train(&o, &scratch("bad2"), &Device::Cpu, false, None).unwrap_err().to_string();
+    assert!(err.contains("--axis"), "{err}");
+    let mut o = tiny(Recipe::RadA, 1);
+    o.axis = Some("new_scene".into());
+    let err = train(&o, &scratch("bad3"), &Device::Cpu, false, None).unwrap_err().to_string();
+    assert!(err.contains("no episodes of axis `new_scene`"), "{err}");
+    let (_, hand) = datasets();
+    let mut o = TrainOptions::new(Recipe::Ecot, hand.clone(), ModelSize::Tiny);
+    o.steps = 1;
+    let err = train(&o, &scratch("bad4"), &Device::Cpu, false, None).unwrap_err().to_string();
+    assert!(err.contains("--robot needs a robot dataset"), "{err}");
+}
+
+#[test]
+fn a_trained_checkpoint_runs_through_eval() {
+    let ckpt = trained();
+    let out = scratch("eval");
+    let status = Command::new(env!("CARGO_BIN_EXE_sinkbench"))
+        .args(["eval", "--policy", "rad", "--checkpoint"])
+        .arg(ckpt)
+        .args(["--suite"])
+        .arg(root().join("tasks/train/robot.yaml"))
+        .args(["--task", TASK_ROBOT, "--trials", "2", "--seed", "7", "--max-new-tokens", "24", "--batch", "2", "--jobs", "2", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut r = csv::Reader::from_path(out.join("trials.csv")).unwrap();
+    let headers = r.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 2);
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name} in {headers:?}"));
+    assert!(rows.iter().all(|row| &row[col("policy")] == "rad"));
+    let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
+    assert!(steps.contains("\"text\":\""), "the model's text is logged");
+}
