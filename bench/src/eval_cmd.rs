@@ -9,7 +9,7 @@ use clap::Args;
 use sinkbench_bench::compare::{compare_runs, render, Verdict};
 use sinkbench_bench::policy_spec::{ModelSettings, PolicySpec};
 use sinkbench_bench::results::rows::{read_rows, TrialRow};
-use sinkbench_bench::results::{plots, summary};
+use sinkbench_bench::results::{agreement, plots, summary};
 use sinkbench_bench::runner::{evaluate, select_tasks, EvalOptions};
 use sinkbench_bench::trial::{RenderMode, TrialConfig};
 use sinkbench_policies::prismatic::VlaOptions;
@@ -323,6 +323,14 @@ pub struct ReportArgs {
     /// Where to write report.md and the plots (default: the first run).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The paper's policy name each run is compared with (`ECoT`, `ECoT-GT`, `RAD`, `RAD-A`),
+    /// one per run in order; by default from the run's policy (`rad-a*` folders: RAD-A).
+    #[arg(long, value_delimiter = ',')]
+    pub references: Vec<String>,
+    /// Add, for each pair of runs, the trials per task a difference of the observed size
+    /// needs for p < 0.05 at 80% power.
+    #[arg(long)]
+    pub power: bool,
 }
 
 /// Tables (and plots) for several runs side by side.
@@ -345,7 +353,25 @@ pub fn report(args: &ReportArgs) -> Result<()> {
         .iter()
         .filter_map(|t| t.reference.clone().map(|r| (t.id.clone(), r)))
         .collect();
-    let md = summary::markdown(&runs, &refs);
+    if !args.references.is_empty() && args.references.len() != runs.len() {
+        bail!(
+            "--references names {} policies for {} runs: give one per run, in order",
+            args.references.len(),
+            runs.len()
+        );
+    }
+    let keys: Vec<Option<String>> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (label, rows))| {
+            agreement::reference_key(label, rows, args.references.get(i).map(String::as_str))
+        })
+        .collect();
+    let mut md = summary::markdown(&runs, &refs);
+    md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
+    if args.power {
+        md.push_str(&agreement::power_markdown(&runs));
+    }
     let out = args.out.clone().unwrap_or_else(|| args.runs[0].clone());
     std::fs::create_dir_all(&out)?;
     std::fs::write(out.join("report.md"), &md)

@@ -1,6 +1,7 @@
 //! What a run leaves in results/RUN/: one result struct (the [`rows::TrialRow`]) and its
 //! reporters, one small file per format.
 
+pub mod agreement;
 pub mod manifest;
 pub mod plots;
 pub mod rows;
