@@ -11,6 +11,7 @@ pub mod agreement;
 pub mod collect;
 pub mod compare;
 pub mod dataset;
+pub mod experiment;
 pub mod expert;
 pub mod merge;
 pub mod observe;

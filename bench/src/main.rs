@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod collect_cmd;
 mod demo;
 mod eval_cmd;
+mod experiment_cmd;
 mod train_cmd;
 mod vla_cmd;
 
@@ -36,6 +37,9 @@ enum Command {
     /// Train a small OpenVLA-architecture model (openvla, ecot, ecot-gt, rad, rad-a recipes)
     /// on collected datasets, into a checkpoint `eval` runs.
     Train(train_cmd::TrainArgs),
+    /// Run an experiment end to end, resumably (`experiment rad`: the RAD paper's).
+    #[command(subcommand)]
+    Experiment(experiment_cmd::ExperimentCmd),
     /// Look at a collected dataset: info, contact sheet, GIF.
     #[command(subcommand)]
     Dataset(collect_cmd::DatasetCmd),
@@ -88,6 +92,7 @@ fn main() -> Result<()> {
         Command::Report(args) => eval_cmd::report(&args),
         Command::Collect(args) => collect_cmd::run(&args),
         Command::Train(args) => train_cmd::run(&args),
+        Command::Experiment(cmd) => experiment_cmd::run_cmd(&cmd),
         Command::Dataset(cmd) => collect_cmd::dataset(&cmd),
         Command::SimDemo(args) => demo::run(&args).context("sim-demo failed"),
         Command::Tasks(cmd) => tasks_cmd::run(&cmd),

@@ -1,0 +1,373 @@
+//! `sinkbench experiment rad`: the RAD paper's experiment from nothing, stage by stage. Collect
+//! the robot and human-hand datasets, train every arm (`ecot`, `ecot-gt`, `rad` on several
+//! seeds; `openvla` and one `rad-a` per axis on the first), evaluate each on the evaluation
+//! suites with the same trial seeds (paired), and write the report.
+//!
+//! Every stage resumes (collect, train and eval each do), and a finished stage is recorded in
+//! `OUT/stages.jsonl` with its wall time, so a later sitting, on this machine or another,
+//! redoes only what is missing. Datasets and checkpoints go under `--data` and
+//! `--checkpoints`; the small outputs (each evaluation's trials.csv and summaries, the report,
+//! the plots) under `OUT`, to be committed as they finish.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use candle_core::Device;
+use sinkbench_sim::assets::SimAssets;
+use sinkbench_tasks::sample::trial_seed;
+use sinkbench_tasks::spec::Reference;
+
+use crate::collect::{collect, CollectOptions};
+use crate::dataset::read::Dataset;
+use crate::policy_spec::{ModelSettings, PolicySpec};
+use crate::results::rows::{read_rows, TrialRow};
+use crate::results::{agreement, plots, summary};
+use crate::runner::{evaluate, select_tasks, EvalOptions};
+use crate::train::{train, ModelSize, Recipe, TrainOptions};
+use crate::trial::{EmbodimentKind, TrialConfig};
+
+/// The axes RAD-A is trained on, one model each.
+pub const AXES: [&str; 3] = ["compositional", "new_object", "new_scene"];
+
+/// What the experiment runs.
+#[derive(Clone, Debug)]
+pub struct ExperimentOptions {
+    /// Small outputs: stages.jsonl, evals/, report.md, plots.
+    pub out: PathBuf,
+    /// Where the datasets go.
+    pub data: PathBuf,
+    /// Where the checkpoints go.
+    pub checkpoints: PathBuf,
+    /// The robot training suite and the human-video suite.
+    pub robot_suite: PathBuf,
+    /// The human-video suite.
+    pub human_suite: PathBuf,
+    /// Task globs of the two collection suites (empty: all).
+    pub collect_tasks: (Vec<String>, Vec<String>),
+    /// Episodes per task of each dataset.
+    pub episodes_per_task: u32,
+    /// Collection seeds (robot, hand).
+    pub collect_seeds: (u64, u64),
+    /// Model size.
+    pub size: ModelSize,
+    /// Training steps and batch.
+    pub steps: usize,
+    /// Frames per batch.
+    pub batch: usize,
+    /// Model seeds of the main arms (ecot, ecot-gt, rad); openvla and rad-a use the first.
+    pub seeds: Vec<u64>,
+    /// Evaluation suites.
+    pub suites: Vec<PathBuf>,
+    /// Task globs of the evaluation suites (empty: all).
+    pub tasks: Vec<String>,
+    /// Trials per task per model.
+    pub trials: u32,
+    /// The evaluation run seed (every arm's trials use it: paired).
+    pub eval_seed: u64,
+    /// ECoT's reasoning freezing at evaluation.
+    pub freeze_every: Option<u32>,
+    /// A cap on generated tokens at evaluation (None: the preset's).
+    pub max_new_tokens: Option<usize>,
+    /// The axes that get a RAD-A model.
+    pub rad_a_axes: Vec<String>,
+    /// Parallel trials.
+    pub jobs: usize,
+    /// Training and evaluation device.
+    pub device: String,
+}
+
+/// One trained model of the experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arm {
+    /// The recipe.
+    pub recipe: Recipe,
+    /// RAD-A's axis.
+    pub axis: Option<String>,
+    /// Model seed.
+    pub seed: u64,
+}
+
+impl Arm {
+    /// Its folder name: `ecot-s0`, `rad-a-new_object-s0`.
+    pub fn name(&self) -> String {
+        match &self.axis {
+            Some(a) => format!("{}-{a}-s{}", self.recipe, self.seed),
+            None => format!("{}-s{}", self.recipe, self.seed),
+        }
+    }
+}
+
+impl ExperimentOptions {
+    /// The arms, in the order they are trained.
+    pub fn arms(&self) -> Vec<Arm> {
+        let mut arms = Vec::new();
+        for &seed in &self.seeds {
+            for recipe in [Recipe::Ecot, Recipe::EcotGt, Recipe::Rad] {
+                arms.push(Arm {
+                    recipe,
+                    axis: None,
+                    seed,
+                });
+            }
+        }
+        let first = self.seeds.first().copied().unwrap_or(0);
+        arms.push(Arm {
+            recipe: Recipe::Openvla,
+            axis: None,
+            seed: first,
+        });
+        for axis in &self.rad_a_axes {
+            arms.push(Arm {
+                recipe: Recipe::RadA,
+                axis: Some(axis.clone()),
+                seed: first,
+            });
+        }
+        arms
+    }
+}
+
+/// One line of stages.jsonl.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct StageRecord {
+    /// `data/robot`, `train/ecot-s0`, `eval/ecot-s0`, `report`.
+    pub stage: String,
+    /// Wall seconds of the sitting that finished it.
+    pub wall_s: f64,
+    /// Where it ran.
+    pub machine: String,
+}
+
+fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
+    let path = out.join("stages.jsonl");
+    if !path.exists() {
+        return Ok(BTreeMap::new());
+    }
+    let text = std::fs::read_to_string(&path)?;
+    let mut map = BTreeMap::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<StageRecord>(line) {
+            Ok(r) => {
+                map.insert(r.stage.clone(), r);
+            }
+            // A line cut by a kill: the stage is redone (each resumes itself).
+            Err(_) if k + 1 == text.lines().count() => {}
+            Err(e) => bail!("{}:{}: {e}", path.display(), k + 1),
+        }
+    }
+    Ok(map)
+}
+
+fn record(out: &Path, stage: &str, wall_s: f64) -> Result<()> {
+    let machine = format!(
+        "{} cores, {}",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        std::env::consts::ARCH
+    );
+    let line = serde_json::to_string(&StageRecord {
+        stage: stage.into(),
+        wall_s,
+        machine,
+    })?;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out.join("stages.jsonl"))?;
+    writeln!(f, "{line}")?;
+    f.sync_all()?;
+    Ok(())
+}
+
+/// Runs `stage` unless stages.jsonl says it is done.
+fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> Result<()> {
+    if finished(out)?.contains_key(name) {
+        return Ok(());
+    }
+    if log {
+        eprintln!("experiment: {name} ...");
+    }
+    let t0 = Instant::now();
+    f().with_context(|| format!("stage {name}"))?;
+    record(out, name, t0.elapsed().as_secs_f64())
+}
+
+/// Runs the whole experiment (what is not done yet).
+pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Result<()> {
+    std::fs::create_dir_all(&opts.out)?;
+    let robot = opts.data.join("robot");
+    let hand = opts.data.join("hand");
+    for (name, embodiment, suite, tasks, seed, dir) in [
+        (
+            "data/robot",
+            EmbodimentKind::Robot,
+            &opts.robot_suite,
+            &opts.collect_tasks.0,
+            opts.collect_seeds.0,
+            &robot,
+        ),
+        (
+            "data/hand",
+            EmbodimentKind::Hand,
+            &opts.human_suite,
+            &opts.collect_tasks.1,
+            opts.collect_seeds.1,
+            &hand,
+        ),
+    ] {
+        stage(&opts.out, name, progress, || {
+            let c = CollectOptions {
+                suites: vec![suite.clone()],
+                tasks: tasks.clone(),
+                embodiment,
+                episodes_per_task: opts.episodes_per_task,
+                max_attempts: 2 * opts.episodes_per_task + 2,
+                seed,
+                track_noise_px: 2.0,
+                track_noise_m: 0.003,
+            };
+            let s = collect(&c, assets, opts.jobs, None, dir)?;
+            if !s.complete {
+                bail!("{}: the collection did not finish", dir.display());
+            }
+            Ok(())
+        })?;
+    }
+    check_layouts_distinct(opts, assets, &[&robot, &hand])?;
+    let device = crate::policy_spec::model_device(&opts.device)?;
+    for arm in opts.arms() {
+        let ckpt = opts.checkpoints.join(arm.name());
+        stage(&opts.out, &format!("train/{}", arm.name()), progress, || {
+            train_arm(opts, &arm, &robot, &hand, &ckpt, &device, progress)
+        })?;
+        stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
+            eval_arm(opts, &arm, &ckpt, assets)
+        })?;
+    }
+    stage(&opts.out, "report", progress, || report(opts, assets))?;
+    Ok(())
+}
+
+fn train_arm(
+    opts: &ExperimentOptions,
+    arm: &Arm,
+    robot: &Path,
+    hand: &Path,
+    ckpt: &Path,
+    device: &Device,
+    progress: bool,
+) -> Result<()> {
+    let mut t = TrainOptions::new(arm.recipe, robot.to_path_buf(), opts.size);
+    if arm.recipe.uses_human() {
+        t.human = Some(hand.to_path_buf());
+    }
+    t.axis = arm.axis.clone();
+    t.seed = arm.seed;
+    t.steps = opts.steps;
+    t.batch = opts.batch;
+    t.eval_every = (opts.steps / 9).max(1);
+    t.save_every = (opts.steps / 9).max(1);
+    train(&t, ckpt, device, progress, None)?;
+    Ok(())
+}
+
+fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets) -> Result<()> {
+    let model = ModelSettings {
+        device: opts.device.clone(),
+        vla: sinkbench_policies::prismatic::VlaOptions {
+            freeze_every: if arm.recipe.reasons() {
+                opts.freeze_every
+            } else {
+                None
+            },
+            max_new_tokens: opts.max_new_tokens,
+            ..Default::default()
+        },
+        batch: opts.jobs,
+        ..Default::default()
+    };
+    let spec = PolicySpec::with_model(
+        arm.recipe.policy(),
+        Some(&ckpt.to_path_buf()),
+        &[],
+        30.0,
+        &model,
+    )?;
+    let e = EvalOptions {
+        suites: opts.suites.clone(),
+        tasks: opts.tasks.clone(),
+        trials: opts.trials,
+        seed: opts.eval_seed,
+        jobs: opts.jobs,
+        out: opts.out.join("evals").join(arm.name()),
+        resume: true,
+        shard: None,
+        trial: TrialConfig {
+            keep_steps: false,
+            ..TrialConfig::default()
+        },
+        args: std::env::args().collect(),
+    };
+    evaluate(&e, &spec, assets)?;
+    Ok(())
+}
+
+/// Fails when an evaluation trial's seed is one the collections drew (a layout trained on).
+pub fn check_layouts_distinct(
+    opts: &ExperimentOptions,
+    assets: &SimAssets,
+    datasets: &[&Path],
+) -> Result<()> {
+    let mut collected = BTreeSet::new();
+    for d in datasets {
+        for e in Dataset::open(d)?.episodes {
+            collected.insert(e.seed);
+        }
+    }
+    for task in select_tasks(&opts.suites, &opts.tasks, assets)? {
+        for k in 0..opts.trials {
+            let s = trial_seed(opts.eval_seed, &task.id, task.version, k);
+            if collected.contains(&s) {
+                bail!(
+                    "evaluation trial {k} of {} has the seed of a collected episode ({s}): choose another --eval-seed",
+                    task.id
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// report.md (and its plots) over every arm's evaluation.
+fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
+    let mut runs: Vec<(String, Vec<TrialRow>)> = Vec::new();
+    for arm in opts.arms() {
+        let rows = read_rows(&opts.out.join("evals").join(arm.name()).join("trials.csv"))?;
+        runs.push((arm.name(), rows));
+    }
+    let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
+    let refs: BTreeMap<String, Reference> = tasks
+        .iter()
+        .filter_map(|t| t.reference.clone().map(|r| (t.id.clone(), r)))
+        .collect();
+    let keys: Vec<Option<String>> = runs
+        .iter()
+        .map(|(label, rows)| agreement::reference_key(label, rows, None))
+        .collect();
+    let mut md = String::from("# The RAD experiment in simulation\n\n");
+    md.push_str(&summary::markdown(&runs, &refs));
+    md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
+    md.push_str(&agreement::power_markdown(&runs));
+    md.push_str("\n## Stages\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
+    for r in finished(&opts.out)?.values() {
+        md.push_str(&format!("| {} | {:.0} | {} |\n", r.stage, r.wall_s, r.machine));
+    }
+    std::fs::write(opts.out.join("report.md"), md)?;
+    plots::write_axis_plots(&opts.out, "report-axes", &runs)?;
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! `sinkbench experiment rad`: the command line of [`sinkbench_bench::experiment`].
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, Subcommand};
+use sinkbench_bench::experiment::{run, ExperimentOptions, AXES};
+use sinkbench_bench::train::ModelSize;
+use sinkbench_sim::assets::SimAssets;
+
+/// Experiments.
+#[derive(Subcommand, Debug)]
+pub enum ExperimentCmd {
+    /// The RAD paper's experiment: data, every arm trained and evaluated, the report.
+    Rad(RadArgs),
+}
+
+/// `sinkbench experiment rad` options.
+#[derive(Args, Debug)]
+pub struct RadArgs {
+    /// Small outputs (stages.jsonl, evals/, report.md, plots): commit them.
+    #[arg(long, default_value = "results/rad")]
+    pub out: PathBuf,
+    /// Where the datasets go (regenerated from the seeds, never committed).
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    /// Where the checkpoints go (regenerated, never committed).
+    #[arg(long, default_value = "checkpoints/rad")]
+    pub checkpoints: PathBuf,
+    /// Model size.
+    #[arg(long = "config", value_enum, default_value = "small")]
+    pub size: ModelSize,
+    /// Training steps per model.
+    #[arg(long, default_value_t = 900)]
+    pub steps: usize,
+    /// Frames per batch.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Model seeds of ecot, ecot-gt and rad (openvla and rad-a use the first).
+    #[arg(long, value_delimiter = ',', default_value = "0,1")]
+    pub seeds: Vec<u64>,
+    /// Episodes per task of each dataset.
+    #[arg(long, default_value_t = 20)]
+    pub episodes_per_task: u32,
+    /// Evaluation suites (default: the three axes).
+    #[arg(long = "suite")]
+    pub suites: Vec<PathBuf>,
+    /// Evaluation task globs (default: all).
+    #[arg(long = "task")]
+    pub tasks: Vec<String>,
+    /// Robot-suite task globs to collect (default: all).
+    #[arg(long)]
+    pub robot_tasks: Vec<String>,
+    /// Human-suite task globs to collect (default: all).
+    #[arg(long)]
+    pub human_tasks: Vec<String>,
+    /// Axes with a RAD-A model.
+    #[arg(long, value_delimiter = ',', default_value = "compositional,new_object,new_scene")]
+    pub rad_a_axes: Vec<String>,
+    /// Trials per task per model.
+    #[arg(long, default_value_t = 20)]
+    pub trials: u32,
+    /// Evaluation run seed (checked against every collected episode's).
+    #[arg(long, default_value_t = 0)]
+    pub eval_seed: u64,
+    /// ECoT's reasoning freezing at evaluation (0: off).
+    #[arg(long, default_value_t = 5)]
+    pub freeze_every: u32,
+    /// Cap on generated tokens at evaluation.
+    #[arg(long)]
+    pub max_new_tokens: Option<usize>,
+    /// Parallel trials (and data collection jobs).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// cpu or cuda[:N].
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+}
+
+/// Runs `sinkbench experiment`.
+pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
+    let ExperimentCmd::Rad(a) = cmd;
+    for axis in &a.rad_a_axes {
+        if !AXES.contains(&axis.as_str()) {
+            anyhow::bail!("--rad-a-axes: unknown axis `{axis}` (axes: {})", AXES.join(", "));
+        }
+    }
+    let dir = sinkbench_tasks::default_dir();
+    let suites = if a.suites.is_empty() {
+        ["compositional.yaml", "new_object.yaml", "new_scene.yaml"]
+            .iter()
+            .map(|f| dir.join(f))
+            .collect()
+    } else {
+        a.suites.clone()
+    };
+    let opts = ExperimentOptions {
+        out: a.out.clone(),
+        data: a.data.clone(),
+        checkpoints: a.checkpoints.clone(),
+        robot_suite: dir.join("train/robot.yaml"),
+        human_suite: dir.join("train/human.yaml"),
+        collect_tasks: (a.robot_tasks.clone(), a.human_tasks.clone()),
+        episodes_per_task: a.episodes_per_task,
+        collect_seeds: (1000, 2000),
+        size: a.size,
+        steps: a.steps,
+        batch: a.batch,
+        seeds: a.seeds.clone(),
+        suites,
+        tasks: a.tasks.clone(),
+        trials: a.trials,
+        eval_seed: a.eval_seed,
+        freeze_every: (a.freeze_every > 0).then_some(a.freeze_every),
+        max_new_tokens: a.max_new_tokens,
+        rad_a_axes: a.rad_a_axes.clone(),
+        jobs: a.jobs,
+        device: a.device.clone(),
+    };
+    run(&opts, &SimAssets::load_default()?, true)?;
+    eprintln!("wrote {}", opts.out.join("report.md").display());
+    Ok(())
+}

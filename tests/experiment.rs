@@ -1,0 +1,97 @@
+//! `sinkbench experiment rad` end to end on the tiny config: two small datasets, every arm
+//! trained and evaluated on two tasks (paired seeds), the report with its agreement and power
+//! sections, stage records that make a rerun redo nothing, and the check that refuses an
+//! evaluation layout equal to a collected one.
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::assets;
+use sinkbench_bench::experiment::{check_layouts_distinct, run, ExperimentOptions};
+use sinkbench_bench::results::rows::read_rows;
+use sinkbench_bench::train::ModelSize;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn options(dir: &std::path::Path) -> ExperimentOptions {
+    ExperimentOptions {
+        out: dir.join("results"),
+        data: dir.join("data"),
+        checkpoints: dir.join("checkpoints"),
+        robot_suite: root().join("tasks/train/robot.yaml"),
+        human_suite: root().join("tasks/train/human.yaml"),
+        collect_tasks: (
+            vec!["train_put_carrot_on_plate".into()],
+            vec!["human_put_bottle_on_plate".into()],
+        ),
+        episodes_per_task: 2,
+        collect_seeds: (1000, 2000),
+        size: ModelSize::Tiny,
+        steps: 6,
+        batch: 4,
+        seeds: vec![0],
+        suites: vec![root().join("tasks/compositional.yaml")],
+        tasks: vec!["put_bottle_on_plate".into(), "put_eggplant_in_sink".into()],
+        trials: 1,
+        eval_seed: 0,
+        freeze_every: Some(5),
+        max_new_tokens: Some(12),
+        rad_a_axes: vec!["compositional".into()],
+        jobs: 2,
+        device: "cpu".into(),
+    }
+}
+
+#[test]
+fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-experiment-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = options(&dir);
+    run(&opts, assets(), false).unwrap();
+    let arms: Vec<String> = opts.arms().iter().map(|a| a.name()).collect();
+    assert_eq!(
+        arms,
+        ["ecot-s0", "ecot-gt-s0", "rad-s0", "openvla-s0", "rad-a-compositional-s0"]
+    );
+    let mut seeds = None;
+    for arm in &arms {
+        let rows = read_rows(&opts.out.join("evals").join(arm).join("trials.csv")).unwrap();
+        assert_eq!(rows.len(), 2, "{arm}: one trial of each of the two tasks");
+        // Paired: every arm plays the same layouts.
+        let s: Vec<u64> = rows.iter().map(|r| r.seed).collect();
+        assert_eq!(seeds.get_or_insert(s.clone()), &s, "{arm}");
+        assert!(opts.checkpoints.join(arm).join("model.safetensors").exists());
+    }
+    let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
+    for arm in &arms {
+        assert!(report.contains(arm.as_str()), "{arm} in the report");
+    }
+    for section in ["## Agreement", "## Power", "## Stages", "| data/robot |", "| eval/rad-s0 |"] {
+        assert!(report.contains(section), "{section} in:\n{report}");
+    }
+    assert!(opts.out.join("report-axes.png").exists() && opts.out.join("report-axes.svg").exists());
+    // A rerun finds every stage done and redoes none.
+    let stages = std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap();
+    assert_eq!(stages.lines().count(), 2 + 2 * arms.len() + 1);
+    let t0 = std::time::Instant::now();
+    run(&opts, assets(), false).unwrap();
+    assert_eq!(std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap(), stages);
+    assert!(t0.elapsed().as_secs_f64() < 20.0, "nothing was redone");
+
+    // Evaluating on the collected layouts themselves is refused.
+    let mut leaky = opts.clone();
+    leaky.suites = vec![root().join("tasks/train/robot.yaml")];
+    leaky.tasks = vec!["train_put_carrot_on_plate".into()];
+    leaky.eval_seed = 1000;
+    let err = check_layouts_distinct(
+        &leaky,
+        assets(),
+        &[&opts.data.join("robot"), &opts.data.join("hand")],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("seed of a collected episode"), "{err}");
+}
