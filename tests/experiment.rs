@@ -54,7 +54,13 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     let arms: Vec<String> = opts.arms().iter().map(|a| a.name()).collect();
     assert_eq!(
         arms,
-        ["ecot-s0", "ecot-gt-s0", "rad-s0", "openvla-s0", "rad-a-compositional-s0"]
+        [
+            "ecot-s0",
+            "ecot-gt-s0",
+            "rad-s0",
+            "openvla-s0",
+            "rad-a-compositional-s0"
+        ]
     );
     let mut seeds = None;
     for arm in &arms {
@@ -63,13 +69,23 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         // Paired: every arm plays the same layouts.
         let s: Vec<u64> = rows.iter().map(|r| r.seed).collect();
         assert_eq!(seeds.get_or_insert(s.clone()), &s, "{arm}");
-        assert!(opts.checkpoints.join(arm).join("model.safetensors").exists());
+        assert!(opts
+            .checkpoints
+            .join(arm)
+            .join("model.safetensors")
+            .exists());
     }
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     for arm in &arms {
         assert!(report.contains(arm.as_str()), "{arm} in the report");
     }
-    for section in ["## Agreement", "## Power", "## Stages", "| data/robot |", "| eval/rad-s0 |"] {
+    for section in [
+        "## Agreement",
+        "## Power",
+        "## Stages",
+        "| data/robot |",
+        "| eval/rad-s0 |",
+    ] {
         assert!(report.contains(section), "{section} in:\n{report}");
     }
     assert!(opts.out.join("report-axes.png").exists() && opts.out.join("report-axes.svg").exists());
@@ -78,7 +94,10 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     assert_eq!(stages.lines().count(), 2 + 2 * arms.len() + 1);
     let t0 = std::time::Instant::now();
     run(&opts, assets(), false).unwrap();
-    assert_eq!(std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap(), stages);
+    assert_eq!(
+        std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap(),
+        stages
+    );
     assert!(t0.elapsed().as_secs_f64() < 20.0, "nothing was redone");
 
     // Evaluating on the collected layouts themselves is refused.

@@ -217,7 +217,10 @@ fn the_report_scores_agreement_with_the_paper_and_the_trials_a_difference_needs(
     for r in &mut ecot {
         r.policy = "ecot".into();
     }
-    let runs = vec![("ecot-s0".to_string(), ecot), ("rad-a-s0".to_string(), run(GOOD, BAD))];
+    let runs = vec![
+        ("ecot-s0".to_string(), ecot),
+        ("rad-a-s0".to_string(), run(GOOD, BAD)),
+    ];
     let keys: Vec<Option<String>> = runs
         .iter()
         .map(|(l, rows)| reference_key(l, rows, None))
@@ -234,14 +237,24 @@ fn the_report_scores_agreement_with_the_paper_and_the_trials_a_difference_needs(
     ]);
     let pairs = paired_scores(&runs, &keys, &refs);
     // ECoT: sim 0.70 and 0.05 against the paper's 0.6 and 0.2, in the same order.
-    assert_eq!(pairs[0].2.len(), 2);
-    let carrot = pairs[0].2.iter().find(|p| p.0 == "put_carrot_on_plate").unwrap();
-    assert!((carrot.1 - 0.7).abs() < 1e-12 && (carrot.2 - 0.6).abs() < 1e-12, "{carrot:?}");
+    assert_eq!(pairs[0].tasks.len(), 2);
+    let carrot = pairs[0]
+        .tasks
+        .iter()
+        .find(|p| p.task == "put_carrot_on_plate")
+        .unwrap();
+    assert!(
+        (carrot.sim - 0.7).abs() < 1e-12 && (carrot.real - 0.6).abs() < 1e-12,
+        "{carrot:?}"
+    );
     let md = agreement_markdown(&runs, &keys, &refs);
     assert!(md.contains("| ecot-s0 | ECoT | 2 | 1.00 | 0.000 |"), "{md}");
     let power = power_markdown(&runs);
     // 0.70 against 1.00 on the carrot: 0.3 apart; 0.05 and 0.05 on the cup: no difference.
     let n = sinkbench_bench::stats::trials_for_power(0.7, 1.0).unwrap();
-    assert!(power.contains(&format!("| 0.70 | 1.00 | -0.30 | {n} |")), "{power}");
+    assert!(
+        power.contains(&format!("| 0.70 | 1.00 | -0.30 | {n} |")),
+        "{power}"
+    );
     assert!(power.contains("| 0.05 | 0.05 | +0.00 | - |"), "{power}");
 }

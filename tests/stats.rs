@@ -103,7 +103,11 @@ fn mmrv_and_pearson_follow_simplerenvs_definitions() {
     // Pearson of (1, 2, 3) and (2, 5, 9): 7 / sqrt(2 * 24.667).
     let r = pearson(&[0.1, 0.2, 0.3], &[0.2, 0.5, 0.9]).unwrap();
     assert!(close(r, 7.0 / (2.0f64 * (74.0 / 3.0)).sqrt(), 1e-9), "{r}");
-    assert!(close(pearson(&[1.0, 2.0], &[2.0, 1.0]).unwrap(), -1.0, 1e-12));
+    assert!(close(
+        pearson(&[1.0, 2.0], &[2.0, 1.0]).unwrap(),
+        -1.0,
+        1e-12
+    ));
     assert_eq!(pearson(&[0.5, 0.5], &[0.5, 0.5]), Some(1.0));
     assert_eq!(pearson(&[0.5, 0.5], &[0.1, 0.9]), None);
 }
@@ -122,7 +126,10 @@ fn trials_for_power_matches_the_textbook_and_the_exact_binomial_power() {
     for (p1, p2) in [(0.5, 0.8), (0.65, 0.85), (0.2, 0.6)] {
         let n = trials_for_power(p1, p2).unwrap();
         let power = exact_power(n, p1, p2);
-        assert!((0.74..0.88).contains(&power), "{p1} vs {p2}: n {n}, exact power {power}");
+        assert!(
+            (0.74..0.88).contains(&power),
+            "{p1} vs {p2}: n {n}, exact power {power}"
+        );
         assert!(exact_power(n / 4, p1, p2) < 0.45);
     }
     assert!(trials_for_power(0.3, 0.8).unwrap() <= 16);

@@ -59,8 +59,20 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
             out
         };
         (
-            get(EmbodimentKind::Robot, "tasks/train/robot.yaml", TASK_ROBOT, "robot", 1000),
-            get(EmbodimentKind::Hand, "tasks/train/human.yaml", TASK_HAND, "hand", 2000),
+            get(
+                EmbodimentKind::Robot,
+                "tasks/train/robot.yaml",
+                TASK_ROBOT,
+                "robot",
+                1000,
+            ),
+            get(
+                EmbodimentKind::Hand,
+                "tasks/train/human.yaml",
+                TASK_HAND,
+                "hand",
+                2000,
+            ),
         )
     })
 }
@@ -102,11 +114,20 @@ fn the_tiny_model_learns() {
     let first = rows[0].loss;
     let last: f64 = rows[55..].iter().map(|r| r.loss).sum::<f64>() / 5.0;
     // From about ln(vocabulary) to well below it: the template and the action bins are learnt.
-    assert!(first > 5.0, "starts near uniform over the vocabulary: {first}");
+    assert!(
+        first > 5.0,
+        "starts near uniform over the vocabulary: {first}"
+    );
     assert!(last < first - 2.0, "the loss falls: {first} -> {last}");
     let val: Vec<f64> = rows.iter().filter_map(|r| r.val_loss).collect();
-    assert!(val.len() >= 2 && val.last() < val.first(), "validation falls: {val:?}");
-    assert!(rows.iter().any(|r| r.val_human_loss.is_some()), "rad validates on human frames");
+    assert!(
+        val.len() >= 2 && val.last() < val.first(),
+        "validation falls: {val:?}"
+    );
+    assert!(
+        rows.iter().any(|r| r.val_human_loss.is_some()),
+        "rad validates on human frames"
+    );
     assert!(out.join("train/loss.png").exists());
     for f in ["config.json", "tokenizer.json", "model.safetensors"] {
         assert!(out.join(f).exists(), "{f}");
@@ -119,7 +140,9 @@ fn var_model(dir: &Path) -> PrismaticVla {
     let tokenizer = Tokenizer::from_file(dir.join("tokenizer.json")).unwrap();
     let spec = ModelSize::Tiny.spec();
     let params = Params::init(&param_specs(&config, &spec.vits()), 0, &Device::Cpu).unwrap();
-    params.load(&dir.join("model.safetensors"), &Device::Cpu).unwrap();
+    params
+        .load(&dir.join("model.safetensors"), &Device::Cpu)
+        .unwrap();
     let weights = Weights::from_tensors(params.tensors(), &Device::Cpu, DType::F32);
     PrismaticVla::from_weights(dir, config, &weights, tokenizer, Kernels::Differentiable).unwrap()
 }
@@ -137,12 +160,22 @@ fn the_checkpoint_reloads_to_the_same_tokens() {
             let px = m.pixel_values(&frame.image, 256, 256).unwrap();
             let ids = m.prompt_ids(&prompt).unwrap();
             let (logits, _) = m.prefill(&px, &ids).unwrap();
-            (m.generate(&px, &ids, 40).unwrap().tokens, logits.to_vec1::<f32>().unwrap())
+            (
+                m.generate(&px, &ids, 40).unwrap().tokens,
+                logits.to_vec1::<f32>().unwrap(),
+            )
         };
         let (a, la) = gen(&loaded);
         let (b, lb) = gen(&training);
-        assert_eq!(a, b, "fused and differentiable kernels, loaded and in-memory weights");
-        let worst = la.iter().zip(&lb).map(|(x, y)| (x - y).abs()).fold(0f32, f32::max);
+        assert_eq!(
+            a, b,
+            "fused and differentiable kernels, loaded and in-memory weights"
+        );
+        let worst = la
+            .iter()
+            .zip(&lb)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0f32, f32::max);
         assert!(worst < 1e-3, "first-step logits differ by {worst}");
         assert!(a.len() > 5, "it generates: {a:?}");
     }
@@ -187,28 +220,53 @@ fn each_recipe_supervises_what_the_paper_says() {
         let sup: Vec<u32> = robot.supervised().collect();
         // Robot frames: the answer, 7 action tokens and EOS, never the prompt.
         assert_eq!(*sup.last().unwrap(), 2, "{recipe}: EOS is supervised");
-        assert_eq!(sup.iter().filter(|&&i| is_action(&tok, i)).count(), 7, "{recipe}");
+        assert_eq!(
+            sup.iter().filter(|&&i| is_action(&tok, i)).count(),
+            7,
+            "{recipe}"
+        );
         let text = tok.decode(&sup, false).unwrap();
-        assert!(!text.contains("USER") && !text.contains("What action"), "{recipe}: {text}");
+        assert!(
+            !text.contains("USER") && !text.contains("What action"),
+            "{recipe}: {text}"
+        );
         if recipe == Recipe::Openvla {
             assert_eq!(sup.len(), 8, "openvla: the action and EOS only");
         } else {
-            assert!(text.contains("GRIPPER POSITION:") && text.contains(" ACTION:"), "{text}");
+            assert!(
+                text.contains("GRIPPER POSITION:") && text.contains(" ACTION:"),
+                "{text}"
+            );
         }
         if !recipe.uses_human() {
             continue;
         }
         for human in &seqs[2..] {
             let sup: Vec<u32> = human.supervised().collect();
-            assert!(sup.iter().all(|&i| !is_action(&tok, i)), "{recipe}: no action on human frames");
-            assert!(!sup.contains(&2), "{recipe}: no EOS, so the model goes on to act");
+            assert!(
+                sup.iter().all(|&i| !is_action(&tok, i)),
+                "{recipe}: no action on human frames"
+            );
+            assert!(
+                !sup.contains(&2),
+                "{recipe}: no EOS, so the model goes on to act"
+            );
             let text = tok.decode(&sup, true).unwrap();
             let chain = tok.decode(&human.ids, true).unwrap();
-            let gripper = chain.rsplit("GRIPPER POSITION:").next().unwrap().trim_end_matches(" ACTION:");
+            let gripper = chain
+                .rsplit("GRIPPER POSITION:")
+                .next()
+                .unwrap()
+                .trim_end_matches(" ACTION:");
             match recipe {
                 Recipe::EcotGt => assert_eq!(text, gripper, "ecot-gt: the hand's location only"),
                 _ => {
-                    assert!(text.starts_with(" ") && text.contains("PLAN:") && text.ends_with(" ACTION:"), "{text}");
+                    assert!(
+                        text.starts_with(" ")
+                            && text.contains("PLAN:")
+                            && text.ends_with(" ACTION:"),
+                        "{text}"
+                    );
                     assert!(chain.ends_with(&text), "rad: the whole answer");
                 }
             }
@@ -239,23 +297,36 @@ fn gradient_reaches_only_the_supervised_positions() {
                 w
             })
             .collect();
-        let logits = Var::from_tensor(
-            &Tensor::randn(0f32, 1.0, (human.len(), l, v), &Device::Cpu).unwrap(),
-        )
-        .unwrap();
+        let logits =
+            Var::from_tensor(&Tensor::randn(0f32, 1.0, (human.len(), l, v), &Device::Cpu).unwrap())
+                .unwrap();
         let (loss, _) = weighted_nll(logits.as_tensor(), &targets, &weights).unwrap();
         let grad = loss.backward().unwrap();
-        let g = grad.get(&logits).unwrap().abs().unwrap().sum(2).unwrap().to_vec2::<f32>().unwrap();
+        let g = grad
+            .get(&logits)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .sum(2)
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
         for (row, (gr, w)) in g.iter().zip(&weights).enumerate() {
             for (j, (&gj, &wj)) in gr.iter().zip(w).enumerate() {
                 let target = targets[row][j];
                 if wj > 0.0 {
                     assert!(gj > 0.0, "{recipe}: row {row} position {j} is supervised");
                 } else {
-                    assert_eq!(gj, 0.0, "{recipe}: row {row} position {j} (id {target}) gets gradient");
+                    assert_eq!(
+                        gj, 0.0,
+                        "{recipe}: row {row} position {j} (id {target}) gets gradient"
+                    );
                 }
                 if gj > 0.0 && recipe == Recipe::Rad {
-                    assert!((target as usize) < tok.get_vocab_size(true) - 256, "an action token");
+                    assert!(
+                        (target as usize) < tok.get_vocab_size(true) - 256,
+                        "an action token"
+                    );
                 }
             }
         }
@@ -278,7 +349,12 @@ fn training_is_deterministic_and_resumes_to_the_same_bytes() {
     assert_eq!(first.steps, 5);
     let second = train(&opts, &b, &Device::Cpu, false, None).unwrap();
     assert_eq!(second.resumed_from, 5);
-    for f in ["model.safetensors", "tokenizer.json", "config.json", "train/ckpt/optimizer.safetensors"] {
+    for f in [
+        "model.safetensors",
+        "tokenizer.json",
+        "config.json",
+        "train/ckpt/optimizer.safetensors",
+    ] {
         assert!(
             std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
             "{f} differs after resuming"
@@ -296,14 +372,20 @@ fn training_is_deterministic_and_resumes_to_the_same_bytes() {
     // Other options on the same folder are refused, naming the difference.
     let mut other = opts.clone();
     other.seed = 1;
-    let err = train(&other, &b, &Device::Cpu, false, None).unwrap_err().to_string();
+    let err = train(&other, &b, &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("seed: was 0, now 1"), "{err}");
     // Another seed gives other weights.
     let c = scratch("det-c");
     train(&other, &c, &Device::Cpu, false, Some(2)).unwrap();
     let load = |d: &Path| {
         let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
-        t["language_model.lm_head.weight"].flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        t["language_model.lm_head.weight"]
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
     };
     assert_ne!(load(&a), load(&c));
 }
@@ -312,20 +394,28 @@ fn training_is_deterministic_and_resumes_to_the_same_bytes() {
 fn bad_options_are_refused_with_a_hint() {
     let mut o = tiny(Recipe::Rad, 1);
     o.human = None;
-    let err = train(&o, &scratch("bad1"), &Device::Cpu, false, None).unwrap_err().to_string();
+    let err = train(&o, &scratch("bad1"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("--human"), "{err}");
     let mut o = tiny(Recipe::RadA, 1);
     o.axis = None;
-    let err = train(&o, &scratch("bad2"), &Device::Cpu, false, None).unwrap_err().to_string();
+    let err = train(&o, &scratch("bad2"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("--axis"), "{err}");
     let mut o = tiny(Recipe::RadA, 1);
     o.axis = Some("new_scene".into());
-    let err = train(&o, &scratch("bad3"), &Device::Cpu, false, None).unwrap_err().to_string();
+    let err = train(&o, &scratch("bad3"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("no episodes of axis `new_scene`"), "{err}");
     let (_, hand) = datasets();
     let mut o = TrainOptions::new(Recipe::Ecot, hand.clone(), ModelSize::Tiny);
     o.steps = 1;
-    let err = train(&o, &scratch("bad4"), &Device::Cpu, false, None).unwrap_err().to_string();
+    let err = train(&o, &scratch("bad4"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("--robot needs a robot dataset"), "{err}");
 }
 
@@ -338,7 +428,21 @@ fn a_trained_checkpoint_runs_through_eval() {
         .arg(ckpt)
         .args(["--suite"])
         .arg(root().join("tasks/train/robot.yaml"))
-        .args(["--task", TASK_ROBOT, "--trials", "2", "--seed", "7", "--max-new-tokens", "24", "--batch", "2", "--jobs", "2", "--out"])
+        .args([
+            "--task",
+            TASK_ROBOT,
+            "--trials",
+            "2",
+            "--seed",
+            "7",
+            "--max-new-tokens",
+            "24",
+            "--batch",
+            "2",
+            "--jobs",
+            "2",
+            "--out",
+        ])
         .arg(&out)
         .status()
         .unwrap();
@@ -347,7 +451,12 @@ fn a_trained_checkpoint_runs_through_eval() {
     let headers = r.headers().unwrap().clone();
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!(rows.len(), 2);
-    let col = |name: &str| headers.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name} in {headers:?}"));
+    let col = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{name} in {headers:?}"))
+    };
     assert!(rows.iter().all(|row| &row[col("policy")] == "rad"));
     let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
     assert!(steps.contains("\"text\":\""), "the model's text is logged");

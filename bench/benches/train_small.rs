@@ -36,9 +36,9 @@ use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 pub const TEXT_IDS: usize = 170;
 /// Frames per batch.
 pub const BATCH: usize = 16;
-/// The vocabulary of a tokenizer built from the robot dataset (870 ids) plus OpenVLA's 64
+/// The vocabulary of a tokenizer built from the robot dataset (894 ids) plus OpenVLA's 64
 /// padding rows.
-pub const VOCAB: usize = 870;
+pub const VOCAB: usize = 894;
 
 fn train_step(c: &mut Criterion) {
     let spec = ModelSize::Small.spec();

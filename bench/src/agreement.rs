@@ -11,7 +11,11 @@
 /// SimplerEnv has it, so two constant and equal vectors agree), `None` when one of them is
 /// constant and they differ, or there are fewer than two items.
 pub fn pearson(sim: &[f64], real: &[f64]) -> Option<f64> {
-    assert_eq!(sim.len(), real.len(), "pearson: vectors of different lengths");
+    assert_eq!(
+        sim.len(),
+        real.len(),
+        "pearson: vectors of different lengths"
+    );
     if sim.len() < 2 {
         return None;
     }

@@ -242,9 +242,12 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
     let device = crate::policy_spec::model_device(&opts.device)?;
     for arm in opts.arms() {
         let ckpt = opts.checkpoints.join(arm.name());
-        stage(&opts.out, &format!("train/{}", arm.name()), progress, || {
-            train_arm(opts, &arm, &robot, &hand, &ckpt, &device, progress)
-        })?;
+        stage(
+            &opts.out,
+            &format!("train/{}", arm.name()),
+            progress,
+            || train_arm(opts, &arm, &robot, &hand, &ckpt, &device, progress),
+        )?;
         stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
             eval_arm(opts, &arm, &ckpt, assets)
         })?;
@@ -365,7 +368,10 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     md.push_str(&agreement::power_markdown(&runs));
     md.push_str("\n## Stages\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in finished(&opts.out)?.values() {
-        md.push_str(&format!("| {} | {:.0} | {} |\n", r.stage, r.wall_s, r.machine));
+        md.push_str(&format!(
+            "| {} | {:.0} | {} |\n",
+            r.stage, r.wall_s, r.machine
+        ));
     }
     std::fs::write(opts.out.join("report.md"), md)?;
     plots::write_axis_plots(&opts.out, "report-axes", &runs)?;

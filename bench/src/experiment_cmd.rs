@@ -55,7 +55,11 @@ pub struct RadArgs {
     #[arg(long)]
     pub human_tasks: Vec<String>,
     /// Axes with a RAD-A model.
-    #[arg(long, value_delimiter = ',', default_value = "compositional,new_object,new_scene")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "compositional,new_object,new_scene"
+    )]
     pub rad_a_axes: Vec<String>,
     /// Trials per task per model.
     #[arg(long, default_value_t = 20)]
@@ -82,7 +86,10 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
     let ExperimentCmd::Rad(a) = cmd;
     for axis in &a.rad_a_axes {
         if !AXES.contains(&axis.as_str()) {
-            anyhow::bail!("--rad-a-axes: unknown axis `{axis}` (axes: {})", AXES.join(", "));
+            anyhow::bail!(
+                "--rad-a-axes: unknown axis `{axis}` (axes: {})",
+                AXES.join(", ")
+            );
         }
     }
     let dir = sinkbench_tasks::default_dir();

@@ -151,7 +151,9 @@ pub fn exact_power(n: usize, p1: f64, p2: f64) -> f64 {
     let pmf = |p: f64| -> Vec<f64> {
         // Binomial probabilities by the recurrence, in log space for large n.
         let ln_c = |k: usize| -> f64 {
-            (1..=k).map(|i| ((n - k + i) as f64 / i as f64).ln()).sum::<f64>()
+            (1..=k)
+                .map(|i| ((n - k + i) as f64 / i as f64).ln())
+                .sum::<f64>()
         };
         (0..=n)
             .map(|k| {

@@ -7,7 +7,7 @@ patches (64 patches; width 96, 3 blocks of which the first 2 run, 4 heads, MLP 1
 with a class token, 4 registers and LayerScale, as DINOv2; the second without, as SigLIP),
 their features concatenated per patch, the fused GELU projector (192 -> 768 -> 192 -> 192), and
 a Llama decoder (width 192, 3 layers, 4 heads, SwiGLU 512, RMSNorm, rotate-half RoPE, vocabulary
-870 + 64) over BOS, the 64 patches and 169 more text ids; cross-entropy on every text position
+894 + 64) over BOS, the 64 patches and 169 more text ids; cross-entropy on every text position
 after BOS; AdamW. 16 frames per batch, random images and ids, float32.
 
     python3 -m venv .venv-torch && .venv-torch/bin/pip install torch==2.2.2 'numpy<2'
@@ -25,7 +25,7 @@ import torch.nn.functional as F
 IMAGE, PATCH = 112, 14
 VIT = dict(dim=96, depth=3, heads=4, mlp=192)
 LLM = dict(dim=192, layers=3, heads=4, mlp=512)
-VOCAB = 870 + 64
+VOCAB = 894 + 64
 TEXT, BATCH = 170, 16
 
 

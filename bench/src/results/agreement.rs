@@ -35,28 +35,58 @@ pub fn reference_key(label: &str, rows: &[TrialRow], explicit: Option<&str>) -> 
     )
 }
 
+/// One task's simulated mean score and the paper's (successes / trials).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskScore {
+    /// Task id.
+    pub task: String,
+    /// The run's mean score.
+    pub sim: f64,
+    /// The paper's real-robot score.
+    pub real: f64,
+}
+
+/// A run's tasks that have reference scores for its policy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunScores {
+    /// Run label.
+    pub label: String,
+    /// The paper's policy name.
+    pub key: String,
+    /// Its tasks.
+    pub tasks: Vec<TaskScore>,
+}
+
 /// Per run: the tasks it shares with references naming its key, its mean score and the
 /// paper's (successes / trials) on each.
 pub fn paired_scores(
     runs: &[(String, Vec<TrialRow>)],
     keys: &[Option<String>],
     references: &BTreeMap<String, Reference>,
-) -> Vec<(String, String, Vec<(String, f64, f64)>)> {
+) -> Vec<RunScores> {
     let all = cells(runs);
     runs.iter()
         .zip(keys)
         .filter_map(|((label, _), key)| {
             let key = key.as_ref()?;
-            let pairs: Vec<(String, f64, f64)> = all
+            let tasks: Vec<TaskScore> = all
                 .iter()
                 .filter(|c| c.level == "task" && &c.run == label && c.n > 0)
                 .filter_map(|c| {
                     let r = references.get(&c.task)?;
                     let real = r.scores.get(key)? / f64::from(r.trials.max(1));
-                    Some((c.task.clone(), c.mean, real))
+                    Some(TaskScore {
+                        task: c.task.clone(),
+                        sim: c.mean,
+                        real,
+                    })
                 })
                 .collect();
-            Some((label.clone(), key.clone(), pairs))
+            Some(RunScores {
+                label: label.clone(),
+                key: key.clone(),
+                tasks,
+            })
         })
         .collect()
 }
@@ -75,20 +105,20 @@ pub fn agreement_markdown(
     let _ = writeln!(s, "| run | paper's policy | tasks | Pearson r | MMRV |");
     let _ = writeln!(s, "|---|---|---|---|---|");
     let mut any = false;
-    for (label, key, pairs) in paired_scores(runs, keys, references) {
-        if pairs.is_empty() {
+    for RunScores { label, key, tasks } in paired_scores(runs, keys, references) {
+        if tasks.is_empty() {
             continue;
         }
         any = true;
-        let sim: Vec<f64> = pairs.iter().map(|p| p.1).collect();
-        let real: Vec<f64> = pairs.iter().map(|p| p.2).collect();
+        let sim: Vec<f64> = tasks.iter().map(|p| p.sim).collect();
+        let real: Vec<f64> = tasks.iter().map(|p| p.real).collect();
         let r = pearson(&sim, &real)
             .map(|r| format!("{r:.2}"))
             .unwrap_or_else(|| "- (constant)".into());
         let _ = writeln!(
             s,
             "| {label} | {key} | {} | {r} | {:.3} |",
-            pairs.len(),
+            tasks.len(),
             mmrv(&sim, &real)
         );
     }
@@ -111,7 +141,10 @@ pub fn power_markdown(runs: &[(String, Vec<TrialRow>)]) -> String {
         for b in a + 1..runs.len() {
             let (la, lb) = (&runs[a].0, &runs[b].0);
             let _ = writeln!(s, "\n**{la}** against **{lb}**\n");
-            let _ = writeln!(s, "| axis | task | {la} | {lb} | difference | trials needed |");
+            let _ = writeln!(
+                s,
+                "| axis | task | {la} | {lb} | difference | trials needed |"
+            );
             let _ = writeln!(s, "|---|---|---|---|---|---|");
             let of = |run: &str| {
                 all.iter()

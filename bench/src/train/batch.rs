@@ -97,7 +97,10 @@ impl Forward {
     /// The mean loss over the tokens `pick(target, position, weight)` selects among the
     /// supervised ones; `None` when it selects none.
     pub fn mean_where(&self, pick: impl Fn(&[u32], usize) -> bool) -> Result<Option<(f64, f64)>> {
-        let nll = self.nll.to_dtype(candle_core::DType::F32)?.to_vec2::<f32>()?;
+        let nll = self
+            .nll
+            .to_dtype(candle_core::DType::F32)?
+            .to_vec2::<f32>()?;
         let (mut sum, mut n) = (0f64, 0f64);
         for ((row, w), t) in nll.iter().zip(&self.weights).zip(&self.targets) {
             for (j, (&l, &wj)) in row.iter().zip(w).enumerate() {

@@ -34,7 +34,8 @@ pub fn read(path: &Path, through: usize) -> Result<Vec<LossRow>> {
     if !path.exists() {
         return Ok(Vec::new());
     }
-    let mut r = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
     let mut rows = Vec::new();
     for row in r.deserialize() {
         let row: LossRow = row.with_context(|| format!("reading {}", path.display()))?;
@@ -73,14 +74,25 @@ pub fn plot(path: &Path, rows: &[LossRow], title: &str) -> Result<()> {
         .map(|(i, r)| {
             let lo = i.saturating_sub(19);
             let w = &rows[lo..=i];
-            (r.step as f64, w.iter().map(|r| r.loss).sum::<f64>() / w.len() as f64)
+            (
+                r.step as f64,
+                w.iter().map(|r| r.loss).sum::<f64>() / w.len() as f64,
+            )
         })
         .collect();
     type Pick = fn(&LossRow) -> Option<f64>;
     let series: [(&str, Pick, RGBColor); 3] = [
         ("validation (robot)", |r| r.val_loss, RGBColor(230, 159, 0)),
-        ("validation, action tokens", |r| r.val_action_loss, RGBColor(0, 158, 115)),
-        ("validation (human)", |r| r.val_human_loss, RGBColor(204, 121, 167)),
+        (
+            "validation, action tokens",
+            |r| r.val_action_loss,
+            RGBColor(0, 158, 115),
+        ),
+        (
+            "validation (human)",
+            |r| r.val_human_loss,
+            RGBColor(204, 121, 167),
+        ),
     ];
     let all = smooth.iter().map(|p| p.1).chain(
         rows.iter()

@@ -44,7 +44,11 @@ pub struct Selection {
 }
 
 /// Reads the frames of the dataset at `root`, images resized to `side`.
-pub fn load(root: &Path, side: usize, selection: &Selection) -> Result<(DatasetKind, Vec<RawFrame>)> {
+pub fn load(
+    root: &Path,
+    side: usize,
+    selection: &Selection,
+) -> Result<(DatasetKind, Vec<RawFrame>)> {
     let ds = Dataset::open(root)?;
     let episodes: Vec<usize> = ds
         .episodes
@@ -121,8 +125,13 @@ pub fn draw(
     (robot, robot_len): (usize, usize),
     (human, human_len): (usize, usize),
 ) -> (Vec<usize>, Vec<usize>) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let r = (0..robot).map(|_| rng.random_range(0..robot_len.max(1))).collect();
-    let h = (0..human).map(|_| rng.random_range(0..human_len.max(1))).collect();
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let r = (0..robot)
+        .map(|_| rng.random_range(0..robot_len.max(1)))
+        .collect();
+    let h = (0..human)
+        .map(|_| rng.random_range(0..human_len.max(1)))
+        .collect();
     (r, h)
 }

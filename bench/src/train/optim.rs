@@ -137,7 +137,11 @@ impl AdamW {
         let scale_v = 1.0 / (1.0 - b2.powi(self.t as i32));
         for s in &self.slots {
             let Some(g) = grads.get(&s.var) else { continue };
-            let g = if scale == 1.0 { g.clone() } else { (g * scale)? };
+            let g = if scale == 1.0 {
+                g.clone()
+            } else {
+                (g * scale)?
+            };
             let next_m = ((s.m.as_tensor() * b1)? + (&g * (1.0 - b1))?)?;
             let next_v = ((s.v.as_tensor() * b2)? + (g.sqr()? * (1.0 - b2))?)?;
             let decay = if s.decay {
@@ -213,12 +217,29 @@ mod tests {
         )
         .unwrap();
         for _ in 0..5 {
-            let loss = |v: &Var| (v.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
+            let loss = |v: &Var| {
+                (v.as_tensor() - &target)
+                    .unwrap()
+                    .sqr()
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+            };
             a.step(&loss(&ours).backward().unwrap(), 0.01).unwrap();
             b.backward_step(&loss(&theirs)).unwrap();
         }
-        let x = ours.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let y = theirs.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let x = ours
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let y = theirs
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         assert_eq!(x, y);
         assert_ne!(x, init.flatten_all().unwrap().to_vec1::<f32>().unwrap());
         assert_eq!(ours.dtype(), DType::F32);
@@ -238,7 +259,12 @@ mod tests {
         let dev = Device::Cpu;
         let w = Var::from_tensor(&Tensor::new(&[100f32], &dev).unwrap()).unwrap();
         let mut a = AdamW::new(&[("w".into(), w.clone())], s, |_| false).unwrap();
-        let grads = (w.as_tensor() * 1000.0).unwrap().sum_all().unwrap().backward().unwrap();
+        let grads = (w.as_tensor() * 1000.0)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         let r = a.step(&grads, 0.1).unwrap();
         assert!((r.grad_norm - 1000.0).abs() < 1e-3, "{}", r.grad_norm);
         // Adam's first step moves each entry by about lr whatever the gradient's size.

@@ -38,8 +38,8 @@ impl Params {
                 Init::Constant(c) => vec![c as f32; n],
                 Init::Normal(std) => {
                     let mut rng = ChaCha8Rng::seed_from_u64(key_seed(seed, &p.key));
-                    let normal = Normal::new(0.0f32, std as f32)
-                        .map_err(|e| anyhow!("{}: {e}", p.key))?;
+                    let normal =
+                        Normal::new(0.0f32, std as f32).map_err(|e| anyhow!("{}: {e}", p.key))?;
                     (0..n).map(|_| normal.sample(&mut rng)).collect()
                 }
             };

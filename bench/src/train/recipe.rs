@@ -20,7 +20,9 @@ use sinkbench_policies::ecot::prompt::{ecot_prompt, openvla_prompt};
 use tokenizers::Tokenizer;
 
 /// A training recipe.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Recipe {
     /// Robot data, actions only.

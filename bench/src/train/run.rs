@@ -82,8 +82,9 @@ pub fn train(
     let options_path = out.join("train/options.json");
     let options_text = serde_json::to_string_pretty(opts)?;
     if options_path.exists() {
-        let before: TrainOptions = serde_json::from_str(&std::fs::read_to_string(&options_path)?)
-            .with_context(|| format!("reading {}", options_path.display()))?;
+        let before: TrainOptions =
+            serde_json::from_str(&std::fs::read_to_string(&options_path)?)
+                .with_context(|| format!("reading {}", options_path.display()))?;
         if &before != opts {
             bail!(
                 "{} was trained with other options:\n{}\nhint: pass the same options to resume, or another --out",
@@ -103,7 +104,10 @@ pub fn train(
     log(format!("reading {} ...", opts.robot.display()));
     let (kind, robot) = data::load(&opts.robot, spec.image, &Selection::default())?;
     if kind != DatasetKind::Robot {
-        bail!("{}: --robot needs a robot dataset, this one is {kind:?}", opts.robot.display());
+        bail!(
+            "{}: --robot needs a robot dataset, this one is {kind:?}",
+            opts.robot.display()
+        );
     }
     let human = match (&opts.human, opts.recipe.uses_human()) {
         (Some(path), true) => {
@@ -113,7 +117,10 @@ pub fn train(
             };
             let (kind, frames) = data::load(path, spec.image, &selection)?;
             if kind != DatasetKind::Hand {
-                bail!("{}: --human needs a human-hand dataset, this one is {kind:?}", path.display());
+                bail!(
+                    "{}: --human needs a human-hand dataset, this one is {kind:?}",
+                    path.display()
+                );
             }
             frames
         }
@@ -146,7 +153,8 @@ pub fn train(
     let specs = param_specs(&config, &spec.vits());
     let params = Params::init(&specs, opts.seed, device)?;
     let weights = Weights::from_tensors(params.tensors(), device, DType::F32);
-    let model = PrismaticVla::from_weights(out, config, &weights, tokenizer, Kernels::Differentiable)?;
+    let model =
+        PrismaticVla::from_weights(out, config, &weights, tokenizer, Kernels::Differentiable)?;
     let mut opt = AdamW::new(&params.vars, opts.optim.clone(), |k| {
         k.ends_with("pos_embed") || k.ends_with("cls_token") || k.ends_with("reg_token")
     })?;
@@ -159,7 +167,8 @@ pub fn train(
         std::fs::rename(out.join("train/old"), &ckpt)?;
     }
     if ckpt.join("state.json").exists() {
-        let state: SavedState = serde_json::from_str(&std::fs::read_to_string(ckpt.join("state.json"))?)?;
+        let state: SavedState =
+            serde_json::from_str(&std::fs::read_to_string(ckpt.join("state.json"))?)?;
         params.load(&ckpt.join("model.safetensors"), device)?;
         let moments = candle_core::safetensors::load(ckpt.join("optimizer.safetensors"), device)?;
         opt.restore(&moments.into_iter().collect(), state.step)?;
@@ -243,7 +252,8 @@ pub fn train(
             row.val_loss = v;
             row.val_action_loss = va;
             if opts.recipe.uses_human() {
-                row.val_human_loss = validate(&model, &split_human, &human, opts, spec.image, false)?.0;
+                row.val_human_loss =
+                    validate(&model, &split_human, &human, opts, spec.image, false)?.0;
             }
         }
         if progress && bar.is_hidden() && row.val_loss.is_some() {
@@ -260,7 +270,9 @@ pub fn train(
         }
         bar.set_message(format!(
             "loss {loss:.3}{} · {:.1} samples/s",
-            row.val_loss.map(|v| format!(" (val {v:.3})")).unwrap_or_default(),
+            row.val_loss
+                .map(|v| format!(" (val {v:.3})"))
+                .unwrap_or_default(),
             row.samples_per_s
         ));
         bar.set_position(done as u64);
@@ -306,7 +318,9 @@ fn check(opts: &TrainOptions) -> Result<()> {
         bail!("recipe {r} trains on human videos: pass --human DATASET");
     }
     if !r.uses_human() && opts.human.is_some() {
-        bail!("recipe {r} does not use human videos: drop --human (ecot-gt, rad and rad-a use them)");
+        bail!(
+            "recipe {r} does not use human videos: drop --human (ecot-gt, rad and rad-a use them)"
+        );
     }
     match (r, &opts.axis) {
         (super::Recipe::RadA, None) => {
@@ -335,7 +349,12 @@ fn differences(a: &TrainOptions, b: &TrainOptions) -> String {
     };
     a.iter()
         .filter(|(k, v)| b.get(*k) != Some(v))
-        .map(|(k, v)| format!("  {k}: was {v}, now {}", b.get(k).cloned().unwrap_or_default()))
+        .map(|(k, v)| {
+            format!(
+                "  {k}: was {v}, now {}",
+                b.get(k).cloned().unwrap_or_default()
+            )
+        })
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -370,7 +389,12 @@ fn write_if_changed(path: &Path, text: &str, what: &str) -> Result<()> {
 }
 
 /// Each frame's sequence for the recipe, split by episode.
-fn sequences(opts: &TrainOptions, tok: &Tokenizer, frames: &[RawFrame], human: bool) -> Result<Split> {
+fn sequences(
+    opts: &TrainOptions,
+    tok: &Tokenizer,
+    frames: &[RawFrame],
+    human: bool,
+) -> Result<Split> {
     if frames.is_empty() {
         return Ok(Split {
             train: Vec::new(),
@@ -461,7 +485,10 @@ fn save(out: &Path, params: &Params, opt: &AdamW, step: usize) -> Result<()> {
     std::fs::create_dir_all(&next)?;
     params.save(&next.join("model.safetensors"))?;
     save_tensors(&opt.state(), &next.join("optimizer.safetensors"))?;
-    std::fs::write(next.join("state.json"), serde_json::to_string(&SavedState { step })?)?;
+    std::fs::write(
+        next.join("state.json"),
+        serde_json::to_string(&SavedState { step })?,
+    )?;
     let ckpt = train.join("ckpt");
     let old = train.join("old");
     if old.exists() {

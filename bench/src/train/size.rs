@@ -9,7 +9,9 @@ use sinkbench_policies::prismatic::vit::VitConfig;
 use sinkbench_policies::prismatic::VlaConfig;
 
 /// A model size.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelSize {
     /// For tests: trains in seconds.

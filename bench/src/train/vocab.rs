@@ -146,7 +146,10 @@ mod tests {
         assert!(!enc.get_ids()[1..].contains(&0), "no unknown piece");
         assert_eq!(tok.decode(enc.get_ids(), true).unwrap(), chain);
         assert_eq!(tok.token_to_id(&action_piece(255)), Some(size as u32 - 1));
-        assert_eq!(tok.token_to_id(&action_piece(0)), Some((size - N_BINS) as u32));
+        assert_eq!(
+            tok.token_to_id(&action_piece(0)),
+            Some((size - N_BINS) as u32)
+        );
         // Action bins are special: skipped when decoding, so the chain text stays clean.
         let with_action = [enc.get_ids(), &[size as u32 - 3]].concat();
         assert_eq!(tok.decode(&with_action, true).unwrap(), chain);

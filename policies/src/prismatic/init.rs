@@ -169,5 +169,8 @@ pub fn param_specs(config: &VlaConfig, vits: &[VitConfig]) -> Vec<ParamSpec> {
 
 /// Parameters in `specs`.
 pub fn count(specs: &[ParamSpec]) -> usize {
-    specs.iter().map(|p| p.shape.iter().product::<usize>()).sum()
+    specs
+        .iter()
+        .map(|p| p.shape.iter().product::<usize>())
+        .sum()
 }

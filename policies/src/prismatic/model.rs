@@ -260,7 +260,11 @@ impl PrismaticVla {
             ));
         }
         let embeds = Tensor::cat(
-            &[&text.narrow(1, 0, 1)?, &patches, &text.narrow(1, 1, len - 1)?],
+            &[
+                &text.narrow(1, 0, 1)?,
+                &patches,
+                &text.narrow(1, 1, len - 1)?,
+            ],
             1,
         )?;
         // Position p (the last patch) predicts ids[1]; position p + j - 1 predicts ids[j].

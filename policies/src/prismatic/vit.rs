@@ -196,7 +196,10 @@ impl Block {
         let k = self.kernels;
         let a = scale(self.attention(&k.layer_norm(&self.norm1, x)?)?, &self.ls1)?;
         let x = (x + a)?;
-        let h = self.fc1.forward(&k.layer_norm(&self.norm2, &x)?)?.gelu_erf()?;
+        let h = self
+            .fc1
+            .forward(&k.layer_norm(&self.norm2, &x)?)?
+            .gelu_erf()?;
         let m = scale(self.fc2.forward(&h)?, &self.ls2)?;
         Ok((x + m)?)
     }
