@@ -91,11 +91,22 @@ fn inference(c: &mut Criterion) {
     let dir = std::env::var_os("SINKBENCH_CHECKPOINT")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join("checkpoints/ecot-small-s0"));
-    let model = Arc::new(PrismaticVla::load(&dir, &Device::Cpu).unwrap_or_else(|e| {
-        panic!("{e}\nhint: train it first (docs/training.md), or set SINKBENCH_CHECKPOINT")
-    }));
-    let ds = Dataset::open(&root.join("data/robot"))
-        .unwrap_or_else(|e| panic!("{e}\nhint: collect data/robot first (docs/datasets.md)"));
+    // This group times a trained model on a real frame: without them (a fresh clone, or
+    // `cargo test --all-targets`) it says what is missing and times nothing.
+    let data = root.join("data/robot");
+    let (model, ds) = match (PrismaticVla::load(&dir, &Device::Cpu), Dataset::open(&data)) {
+        (Ok(m), Ok(d)) => (Arc::new(m), d),
+        (m, d) => {
+            eprintln!(
+                "small_vla: skipped: {}\nhint: train checkpoints/ecot-small-s0 (docs/training.md) and collect data/robot (docs/datasets.md), or set SINKBENCH_CHECKPOINT",
+                m.err()
+                    .map(|e| e.to_string())
+                    .or_else(|| d.err().map(|e| e.to_string()))
+                    .unwrap_or_default()
+            );
+            return;
+        }
+    };
     let ep = ds.episode(0).unwrap();
     let frame = &ep.frames[0];
     let img = image::load_from_memory(&frame.image_png).unwrap().to_rgb8();
