@@ -39,7 +39,7 @@ fn options(dir: &std::path::Path) -> ExperimentOptions {
         eval_seed: 0,
         freeze_every: Some(5),
         max_new_tokens: Some(12),
-        rad_a_axes: vec!["compositional".into()],
+        rad_a_axes: vec![sinkbench_tasks::spec::Axis::Compositional],
         jobs: 2,
         device: "cpu".into(),
     }

@@ -405,7 +405,7 @@ fn bad_options_are_refused_with_a_hint() {
         .to_string();
     assert!(err.contains("--axis"), "{err}");
     let mut o = tiny(Recipe::RadA, 1);
-    o.axis = Some("new_scene".into());
+    o.axis = Some(sinkbench_tasks::spec::Axis::NewScene);
     let err = train(&o, &scratch("bad3"), &Device::Cpu, false, None)
         .unwrap_err()
         .to_string();

@@ -18,7 +18,7 @@ use anyhow::{bail, Context, Result};
 use candle_core::Device;
 use sinkbench_sim::assets::SimAssets;
 use sinkbench_tasks::sample::trial_seed;
-use sinkbench_tasks::spec::Reference;
+use sinkbench_tasks::spec::{Axis, Reference};
 
 use crate::collect::{collect, CollectOptions};
 use crate::dataset::read::Dataset;
@@ -28,9 +28,6 @@ use crate::results::{agreement, plots, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
 use crate::trial::{EmbodimentKind, TrialConfig};
-
-/// The axes RAD-A is trained on, one model each.
-pub const AXES: [&str; 3] = ["compositional", "new_object", "new_scene"];
 
 /// What the experiment runs.
 #[derive(Clone, Debug)]
@@ -72,7 +69,7 @@ pub struct ExperimentOptions {
     /// A cap on generated tokens at evaluation (None: the preset's).
     pub max_new_tokens: Option<usize>,
     /// The axes that get a RAD-A model.
-    pub rad_a_axes: Vec<String>,
+    pub rad_a_axes: Vec<Axis>,
     /// Parallel trials.
     pub jobs: usize,
     /// Training and evaluation device.
@@ -85,7 +82,7 @@ pub struct Arm {
     /// The recipe.
     pub recipe: Recipe,
     /// RAD-A's axis.
-    pub axis: Option<String>,
+    pub axis: Option<Axis>,
     /// Model seed.
     pub seed: u64,
 }
@@ -119,10 +116,10 @@ impl ExperimentOptions {
             axis: None,
             seed: first,
         });
-        for axis in &self.rad_a_axes {
+        for &axis in &self.rad_a_axes {
             arms.push(Arm {
                 recipe: Recipe::RadA,
-                axis: Some(axis.clone()),
+                axis: Some(axis),
                 seed: first,
             });
         }
@@ -269,7 +266,7 @@ fn train_arm(
     if arm.recipe.uses_human() {
         t.human = Some(hand.to_path_buf());
     }
-    t.axis = arm.axis.clone();
+    t.axis = arm.axis;
     t.seed = arm.seed;
     t.steps = opts.steps;
     t.batch = opts.batch;

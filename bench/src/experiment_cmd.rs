@@ -4,9 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use sinkbench_bench::experiment::{run, ExperimentOptions, AXES};
+use sinkbench_bench::experiment::{run, ExperimentOptions};
 use sinkbench_bench::train::ModelSize;
 use sinkbench_sim::assets::SimAssets;
+use sinkbench_tasks::spec::Axis;
 
 /// Experiments.
 #[derive(Subcommand, Debug)]
@@ -60,7 +61,7 @@ pub struct RadArgs {
         value_delimiter = ',',
         default_value = "compositional,new_object,new_scene"
     )]
-    pub rad_a_axes: Vec<String>,
+    pub rad_a_axes: Vec<Axis>,
     /// Trials per task per model.
     #[arg(long, default_value_t = 20)]
     pub trials: u32,
@@ -84,14 +85,6 @@ pub struct RadArgs {
 /// Runs `sinkbench experiment`.
 pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
     let ExperimentCmd::Rad(a) = cmd;
-    for axis in &a.rad_a_axes {
-        if !AXES.contains(&axis.as_str()) {
-            anyhow::bail!(
-                "--rad-a-axes: unknown axis `{axis}` (axes: {})",
-                AXES.join(", ")
-            );
-        }
-    }
     let dir = sinkbench_tasks::default_dir();
     let suites = if a.suites.is_empty() {
         ["compositional.yaml", "new_object.yaml", "new_scene.yaml"]

@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use sinkbench_bench::policy_spec::model_device;
 use sinkbench_bench::train::{train, ModelSize, OptimSettings, Recipe, TrainOptions};
+use sinkbench_tasks::spec::Axis;
 
 /// `sinkbench train` options.
 #[derive(Args, Debug)]
@@ -21,8 +22,8 @@ pub struct TrainArgs {
     #[arg(long)]
     pub human: Option<PathBuf>,
     /// rad-a: the axis whose human videos it trains on.
-    #[arg(long, value_parser = ["compositional", "new_object", "new_scene"])]
-    pub axis: Option<String>,
+    #[arg(long)]
+    pub axis: Option<Axis>,
     /// Model size: tiny (tests, seconds) or small (the experiment's).
     #[arg(long = "config", value_enum, default_value = "small")]
     pub size: ModelSize,
@@ -68,7 +69,7 @@ pub struct TrainArgs {
 pub fn run(a: &TrainArgs) -> Result<()> {
     let mut opts = TrainOptions::new(a.recipe, a.robot.clone(), a.size);
     opts.human = a.human.clone();
-    opts.axis = a.axis.clone();
+    opts.axis = a.axis;
     opts.seed = a.seed;
     opts.steps = a.steps;
     opts.batch = a.batch;

@@ -140,6 +140,9 @@ pub enum Axis {
 }
 
 impl Axis {
+    /// All three, in the order the suites list them.
+    pub const ALL: [Axis; 3] = [Axis::Compositional, Axis::NewObject, Axis::NewScene];
+
     /// The name used in task files.
     pub fn as_str(&self) -> &'static str {
         match self {
@@ -147,6 +150,27 @@ impl Axis {
             Axis::NewObject => "new_object",
             Axis::NewScene => "new_scene",
         }
+    }
+}
+
+impl std::fmt::Display for Axis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Axis {
+    type Err = String;
+
+    /// An axis by its task-file name.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Axis::ALL
+            .into_iter()
+            .find(|a| a.as_str() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Axis::ALL.iter().map(Axis::as_str).collect();
+                format!("unknown axis `{s}` (axes: {})", names.join(", "))
+            })
     }
 }
 

@@ -100,7 +100,7 @@ impl Manifest {
             trials: opts.trials,
             shard: opts.shard.map(|(i, n)| format!("{i}/{n}")),
             suites: tasks.iter().fold(Vec::new(), |mut v, t| {
-                let p = t.path.canonicalize().unwrap_or_else(|_| t.path.clone());
+                let p = recorded_path(&t.path);
                 if !v.contains(&p) {
                     v.push(p);
                 }
@@ -135,4 +135,16 @@ impl Manifest {
         std::fs::rename(tmp, out.join("manifest.json"))?;
         Ok(())
     }
+}
+
+/// A suite's path as the manifest records it: relative to the working directory when the file
+/// is under it (so a committed manifest names no machine's folders, and `merge` from the same
+/// folder finds it), absolute otherwise.
+fn recorded_path(path: &std::path::Path) -> std::path::PathBuf {
+    let abs = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    std::env::current_dir()
+        .and_then(|d| d.canonicalize())
+        .ok()
+        .and_then(|d| abs.strip_prefix(d).ok().map(std::path::Path::to_path_buf))
+        .unwrap_or(abs)
 }

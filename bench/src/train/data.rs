@@ -13,6 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use sinkbench_policies::openvla::{ActionTokenizer, BRIDGE_ORIG};
 use sinkbench_policies::prismatic::preprocess::resize_rgb;
+use sinkbench_tasks::spec::Axis;
 
 use crate::dataset::read::Dataset;
 use crate::dataset::DatasetKind;
@@ -40,7 +41,7 @@ pub struct RawFrame {
 #[derive(Clone, Debug, Default)]
 pub struct Selection {
     /// Only episodes of this axis (RAD-A).
-    pub axis: Option<String>,
+    pub axis: Option<Axis>,
 }
 
 /// Reads the frames of the dataset at `root`, images resized to `side`.
@@ -53,7 +54,7 @@ pub fn load(
     let episodes: Vec<usize> = ds
         .episodes
         .iter()
-        .filter(|e| selection.axis.as_ref().is_none_or(|a| &e.axis == a))
+        .filter(|e| selection.axis.is_none_or(|a| e.axis == a.as_str()))
         .map(|e| e.episode_index)
         .collect();
     if episodes.is_empty() {
@@ -63,7 +64,7 @@ pub fn load(
             selection
                 .axis
                 .as_ref()
-                .map(|a| format!(" of axis `{a}` (axes: compositional, new_object, new_scene)"))
+                .map(|a| format!(" of axis `{a}`"))
                 .unwrap_or_default()
         );
     }

@@ -37,7 +37,7 @@ pub struct TrainOptions {
     /// The human-hand dataset (recipes `ecot-gt`, `rad`, `rad-a`).
     pub human: Option<PathBuf>,
     /// RAD-A's axis: only human episodes of it are used.
-    pub axis: Option<String>,
+    pub axis: Option<sinkbench_tasks::spec::Axis>,
     /// The model size.
     pub size: ModelSize,
     /// Seed of the initialisation and of the batches.

@@ -112,9 +112,7 @@ pub fn train(
     let human = match (&opts.human, opts.recipe.uses_human()) {
         (Some(path), true) => {
             log(format!("reading {} ...", path.display()));
-            let selection = Selection {
-                axis: opts.axis.clone(),
-            };
+            let selection = Selection { axis: opts.axis };
             let (kind, frames) = data::load(path, spec.image, &selection)?;
             if kind != DatasetKind::Hand {
                 bail!(
@@ -322,7 +320,7 @@ fn check(opts: &TrainOptions) -> Result<()> {
             "recipe {r} does not use human videos: drop --human (ecot-gt, rad and rad-a use them)"
         );
     }
-    match (r, &opts.axis) {
+    match (r, opts.axis) {
         (super::Recipe::RadA, None) => {
             bail!("recipe rad-a needs --axis compositional|new_object|new_scene")
         }
