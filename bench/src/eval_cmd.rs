@@ -142,7 +142,8 @@ fn parse_shard(s: &str) -> Result<(u32, u32), String> {
     Ok((i, n))
 }
 
-fn default_suites() -> Vec<PathBuf> {
+/// The three evaluation suites shipped in tasks/.
+pub(crate) fn default_suites() -> Vec<PathBuf> {
     let dir = sinkbench_tasks::default_dir();
     ["compositional.yaml", "new_object.yaml", "new_scene.yaml"]
         .iter()

@@ -87,10 +87,7 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
     let ExperimentCmd::Rad(a) = cmd;
     let dir = sinkbench_tasks::default_dir();
     let suites = if a.suites.is_empty() {
-        ["compositional.yaml", "new_object.yaml", "new_scene.yaml"]
-            .iter()
-            .map(|f| dir.join(f))
-            .collect()
+        crate::eval_cmd::default_suites()
     } else {
         a.suites.clone()
     };
