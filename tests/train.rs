@@ -212,6 +212,55 @@ fn sequences(recipe: Recipe) -> (Tokenizer, Vec<sinkbench_bench::train::recipe::
 }
 
 #[test]
+fn the_idle_tail_after_done_is_cut_and_nothing_before_it() {
+    let (robot, _) = datasets();
+    let all = Selection::default();
+    let (_, every) = data::load(robot, 8, &all).unwrap();
+    let keep2 = Selection {
+        done_frames: Some(2),
+        ..all.clone()
+    };
+    let (_, trimmed) = data::load(robot, 8, &keep2).unwrap();
+    let ds = sinkbench_bench::dataset::read::Dataset::open(robot).unwrap();
+    let mut expected = 0;
+    for meta in &ds.episodes {
+        let ep = ds.episode(meta.episode_index).unwrap();
+        let first_done = ep
+            .frames
+            .iter()
+            .position(|f| f.subtask == data::DONE_SUBTASK)
+            .expect("a successful episode reaches `done`");
+        assert!(
+            first_done + 2 < ep.frames.len(),
+            "the collection runs on past the end (an idle tail)"
+        );
+        let kept: Vec<&data::RawFrame> = trimmed
+            .iter()
+            .filter(|f| f.episode == meta.episode_index)
+            .collect();
+        assert_eq!(kept.len(), first_done + 2, "episode {}", meta.episode_index);
+        // What is kept is the episode's beginning, frame for frame, the last two saying done.
+        let whole: Vec<&data::RawFrame> = every
+            .iter()
+            .filter(|f| f.episode == meta.episode_index)
+            .collect();
+        for (k, w) in kept.iter().zip(&whole) {
+            assert_eq!((&k.chain, &k.image), (&w.chain, &w.image));
+        }
+        assert!(kept[first_done + 1].chain.contains("SUBTASK: done"));
+        assert!(!kept[first_done - 1].chain.contains("SUBTASK: done"));
+        expected += first_done + 2;
+    }
+    assert_eq!(trimmed.len(), expected);
+    assert_eq!(
+        data::trim_done(&["reach", "lift"], Some(2)),
+        2,
+        "never done: all kept"
+    );
+    assert_eq!(data::trim_done(&["reach", "done", "done"], None), 3);
+}
+
+#[test]
 fn each_recipe_supervises_what_the_paper_says() {
     let is_action = |tok: &Tokenizer, id: u32| id as usize >= tok.get_vocab_size(true) - 256;
     for recipe in [Recipe::Openvla, Recipe::Ecot, Recipe::EcotGt, Recipe::Rad] {

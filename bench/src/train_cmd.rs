@@ -39,6 +39,10 @@ pub struct TrainArgs {
     /// Share of each batch drawn from the human videos (recipes that use them).
     #[arg(long, default_value_t = 0.25)]
     pub human_fraction: f64,
+    /// Frames kept of each episode's idle tail once its chain says `done` (the collection runs
+    /// episodes to their step limit; a trial ends at success); `all` keeps every frame.
+    #[arg(long, default_value = "2", value_parser = parse_done_frames)]
+    pub done_frames: DoneFrames,
     /// Peak learning rate (AdamW).
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
@@ -65,6 +69,19 @@ pub struct TrainArgs {
     pub quiet: bool,
 }
 
+/// `--done-frames`: a count, or `all` (`None`).
+#[derive(Clone, Copy, Debug)]
+pub struct DoneFrames(pub Option<usize>);
+
+fn parse_done_frames(s: &str) -> Result<DoneFrames, String> {
+    if s == "all" {
+        return Ok(DoneFrames(None));
+    }
+    s.parse()
+        .map(|n| DoneFrames(Some(n)))
+        .map_err(|_| format!("`{s}` is not a frame count\nhint: a number such as 2, or `all`"))
+}
+
 /// Runs `sinkbench train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
     let mut opts = TrainOptions::new(a.recipe, a.robot.clone(), a.size);
@@ -79,6 +96,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         warmup: a.warmup,
         ..OptimSettings::default()
     };
+    opts.done_frames = a.done_frames.0;
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;
     let device = model_device(&a.device)?;

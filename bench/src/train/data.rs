@@ -42,6 +42,28 @@ pub struct RawFrame {
 pub struct Selection {
     /// Only episodes of this axis (RAD-A).
     pub axis: Option<Axis>,
+    /// How many frames of each episode's `done` tail to keep ([`trim_done`]); `None` keeps
+    /// them all.
+    pub done_frames: Option<usize>,
+}
+
+/// The SUBTASK of a frame whose task is finished.
+pub const DONE_SUBTASK: &str = "done";
+
+/// How many of `subtasks` (one episode's, in order) to keep so that at most `keep` frames
+/// follow the first `done` one, that one included. A collected episode runs to its step
+/// limit and so ends in an idle tail, the arm at rest and the chain saying `done` (about 40%
+/// of the robot frames); an evaluation trial ends at success, so a policy never sees that
+/// tail, and a teleoperated Bridge episode ends where its task does. Keeping a couple of
+/// frames still teaches the chain its `done`.
+pub fn trim_done<S: AsRef<str>>(subtasks: &[S], keep: Option<usize>) -> usize {
+    let Some(keep) = keep else {
+        return subtasks.len();
+    };
+    match subtasks.iter().position(|s| s.as_ref() == DONE_SUBTASK) {
+        Some(first) => (first + keep).min(subtasks.len()),
+        None => subtasks.len(),
+    }
 }
 
 /// Reads the frames of the dataset at `root`, images resized to `side`.
@@ -71,7 +93,10 @@ pub fn load(
     let per_episode: Vec<Vec<RawFrame>> = episodes
         .par_iter()
         .map(|&index| -> Result<Vec<RawFrame>> {
-            let ep = ds.episode(index)?;
+            let mut ep = ds.episode(index)?;
+            let subtasks: Vec<&str> = ep.frames.iter().map(|f| f.subtask.as_str()).collect();
+            let kept = trim_done(&subtasks, selection.done_frames);
+            ep.frames.truncate(kept);
             ep.frames
                 .into_iter()
                 .map(|f| {

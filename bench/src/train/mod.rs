@@ -56,7 +56,14 @@ pub struct TrainOptions {
     pub save_every: usize,
     /// Validation frames (robot, and as many human).
     pub val_frames: usize,
+    /// Frames kept of each episode's idle `done` tail (`data::trim_done`); `None` (what runs
+    /// made before this option recorded) keeps them all.
+    #[serde(default)]
+    pub done_frames: Option<usize>,
 }
+
+/// How many frames of an episode's `done` tail training keeps by default.
+pub const DONE_FRAMES: usize = 2;
 
 impl TrainOptions {
     /// The defaults for a recipe and size (what `sinkbench train` uses unless told).
@@ -75,6 +82,7 @@ impl TrainOptions {
             eval_every: 50,
             save_every: 100,
             val_frames: 64,
+            done_frames: Some(DONE_FRAMES),
         }
     }
 }

@@ -102,7 +102,11 @@ pub fn train(
         }
     };
     log(format!("reading {} ...", opts.robot.display()));
-    let (kind, robot) = data::load(&opts.robot, spec.image, &Selection::default())?;
+    let robot_selection = Selection {
+        axis: None,
+        done_frames: opts.done_frames,
+    };
+    let (kind, robot) = data::load(&opts.robot, spec.image, &robot_selection)?;
     if kind != DatasetKind::Robot {
         bail!(
             "{}: --robot needs a robot dataset, this one is {kind:?}",
@@ -112,7 +116,10 @@ pub fn train(
     let human = match (&opts.human, opts.recipe.uses_human()) {
         (Some(path), true) => {
             log(format!("reading {} ...", path.display()));
-            let selection = Selection { axis: opts.axis };
+            let selection = Selection {
+                axis: opts.axis,
+                done_frames: opts.done_frames,
+            };
             let (kind, frames) = data::load(path, spec.image, &selection)?;
             if kind != DatasetKind::Hand {
                 bail!(
