@@ -81,6 +81,9 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     }
     for section in [
         "## Agreement",
+        "## Paired comparisons",
+        "**rad** against **ecot**",
+        "## Reasoning",
         "## Power",
         "## Stages",
         "| data/robot |",

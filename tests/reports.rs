@@ -258,3 +258,68 @@ fn the_report_scores_agreement_with_the_paper_and_the_trials_a_difference_needs(
     );
     assert!(power.contains("| 0.05 | 0.05 | +0.00 | - |"), "{power}");
 }
+
+#[test]
+fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_averaged() {
+    use sinkbench_bench::results::arms::{
+        compare_arms, comparisons_markdown, pooled_pairs, reasoning_markdown, ArmRuns,
+    };
+    let reasoning = |mut rows: Vec<TrialRow>, px: f64| {
+        for r in &mut rows {
+            r.parse_rate = Some(1.0);
+            r.gripper_error_px = Some(px);
+        }
+        rows
+    };
+    // ECoT: seeds 0 and 1; RAD: seeds 0, 1 and 2 (seed 2 has no ECoT partner).
+    let ecot = ArmRuns {
+        name: "ecot".into(),
+        seeds: vec![
+            (0, reasoning(run(MIXED, BAD), 20.0)),
+            (1, reasoning(run(BAD, BAD), 40.0)),
+        ],
+    };
+    let rad = ArmRuns {
+        name: "rad".into(),
+        seeds: vec![
+            (0, reasoning(run(GOOD, BAD), 10.0)),
+            (1, reasoning(run(GOOD, MIXED), 10.0)),
+            (2, reasoning(run(BAD, BAD), 10.0)),
+        ],
+    };
+    let pairs = pooled_pairs(&ecot, &rad);
+    assert_eq!(pairs.len(), 40, "2 shared seeds x 2 tasks x 10 trials");
+    assert!(pairs
+        .iter()
+        .all(|(a, b)| a.task == b.task && a.trial == b.trial && a.seed == b.seed));
+    let cmp = compare_arms(&ecot, &rad);
+    let all = cmp.iter().find(|c| c.level == "all").unwrap();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (m, b, g) = (mean(&MIXED), mean(&BAD), mean(&GOOD));
+    assert!(
+        (all.mean_a - (m + b + b + b) / 4.0).abs() < 1e-12,
+        "{all:?}"
+    );
+    assert!(
+        (all.mean_b - (g + b + g + m) / 4.0).abs() < 1e-12,
+        "{all:?}"
+    );
+    // The carrot task: ten pairs 1.0 against BAD's scores on seed 1, and against MIXED's on
+    // seed 0: RAD wins clearly.
+    let carrot = cmp
+        .iter()
+        .find(|c| c.name == "compositional · put_carrot_on_plate")
+        .unwrap();
+    assert_eq!(carrot.n, 20);
+    assert!(carrot.p_scores < 0.01 && carrot.change > 0.0, "{carrot:?}");
+    // The cup task: one seed ties, the other favours RAD by MIXED's 0.65 over 0.05.
+    assert!(cmp
+        .iter()
+        .any(|c| c.level == "axis" && c.name == "new_object · unseen"));
+    let md = comparisons_markdown(&[ecot.clone(), rad.clone()], &[("rad", "ecot")]);
+    assert!(md.contains("**rad** against **ecot**"), "{md}");
+    let r = reasoning_markdown(&[ecot, rad]);
+    // ECoT's gripper error over its 40 trials: half at 20 px, half at 40 px.
+    assert!(r.contains("| ecot | **all** | 40 | 1.00 | 30.0 |"), "{r}");
+    assert!(r.contains("| rad | **all** | 60 | 1.00 | 10.0 |"), "{r}");
+}

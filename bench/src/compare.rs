@@ -63,7 +63,9 @@ pub fn pair<'a>(a: &'a [TrialRow], b: &'a [TrialRow]) -> Vec<(&'a TrialRow, &'a 
         .collect()
 }
 
-fn compare(level: &str, name: &str, pairs: &[(&TrialRow, &TrialRow)]) -> Comparison {
+/// One comparison over `pairs` (A, B): B's change over A, its paired bootstrap interval, exact
+/// McNemar on successes, a paired permutation test on scores, and the verdict.
+pub fn compare_pairs(level: &str, name: &str, pairs: &[(&TrialRow, &TrialRow)]) -> Comparison {
     let a: Vec<f64> = pairs.iter().map(|p| p.0.score).collect();
     let b: Vec<f64> = pairs.iter().map(|p| p.1.score).collect();
     let n = pairs.len().max(1) as f64;
@@ -110,15 +112,15 @@ pub fn compare_runs(a: &[TrialRow], b: &[TrialRow]) -> Vec<Comparison> {
     }
     for (_, t) in &tasks {
         let ps: Vec<_> = pairs.iter().filter(|p| &p.0.task == t).copied().collect();
-        out.push(compare("task", t, &ps));
+        out.push(compare_pairs("task", t, &ps));
     }
     let mut axes: Vec<String> = tasks.iter().map(|t| t.0.clone()).collect();
     axes.dedup();
     for ax in axes {
         let ps: Vec<_> = pairs.iter().filter(|p| p.0.axis == ax).copied().collect();
-        out.push(compare("axis", &ax, &ps));
+        out.push(compare_pairs("axis", &ax, &ps));
     }
-    out.push(compare("all", "all", &pairs));
+    out.push(compare_pairs("all", "all", &pairs));
     out
 }
 

@@ -23,6 +23,7 @@ use sinkbench_tasks::spec::{Axis, Reference};
 use crate::collect::{collect, CollectOptions};
 use crate::dataset::read::Dataset;
 use crate::policy_spec::{ModelSettings, PolicySpec};
+use crate::results::arms::{self, ArmRuns};
 use crate::results::rows::{read_rows, TrialRow};
 use crate::results::{agreement, plots, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
@@ -93,6 +94,24 @@ impl Arm {
         match &self.axis {
             Some(a) => format!("{}-{a}-s{}", self.recipe, self.seed),
             None => format!("{}-s{}", self.recipe, self.seed),
+        }
+    }
+}
+
+/// The report's paired comparisons, (B, A): B against A.
+pub const COMPARISONS: &[(&str, &str)] = &[
+    ("rad", "ecot"),
+    ("rad", "ecot-gt"),
+    ("ecot-gt", "ecot"),
+    ("ecot", "openvla"),
+];
+
+impl Arm {
+    /// The arm its seeds pool into: `ecot`, `rad-a-new_object`.
+    pub fn group(&self) -> String {
+        match &self.axis {
+            Some(a) => format!("{}-{a}", self.recipe),
+            None => self.recipe.to_string(),
         }
     }
 }
@@ -346,8 +365,17 @@ pub fn check_layouts_distinct(
 /// report.md (and its plots) over every arm's evaluation.
 fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     let mut runs: Vec<(String, Vec<TrialRow>)> = Vec::new();
+    let mut grouped: Vec<ArmRuns> = Vec::new();
     for arm in opts.arms() {
         let rows = read_rows(&opts.out.join("evals").join(arm.name()).join("trials.csv"))?;
+        let group = arm.group();
+        match grouped.iter_mut().find(|g| g.name == group) {
+            Some(g) => g.seeds.push((arm.seed, rows.clone())),
+            None => grouped.push(ArmRuns {
+                name: group,
+                seeds: vec![(arm.seed, rows.clone())],
+            }),
+        }
         runs.push((arm.name(), rows));
     }
     let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
@@ -362,6 +390,8 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     let mut md = String::from("# The RAD experiment in simulation\n\n");
     md.push_str(&summary::markdown(&runs, &refs));
     md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
+    md.push_str(&arms::comparisons_markdown(&grouped, COMPARISONS));
+    md.push_str(&arms::reasoning_markdown(&grouped));
     md.push_str(&agreement::power_markdown(&runs));
     md.push_str("\n## Stages\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in finished(&opts.out)?.values() {

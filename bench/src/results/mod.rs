@@ -2,6 +2,7 @@
 //! reporters, one small file per format.
 
 pub mod agreement;
+pub mod arms;
 pub mod manifest;
 pub mod plots;
 pub mod rows;
