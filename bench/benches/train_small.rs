@@ -10,6 +10,11 @@
 //!   every step; with ECoT's reasoning freezing (a whole chain every 5 steps, the rest primed
 //!   with its high-level part), per step; and 8 trials' steps as one batch, per batch.
 
+/// The allocator of the `sinkbench` binary, so the bench times what `sinkbench train` runs.
+#[cfg(not(target_env = "msvc"))]
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;

@@ -13,6 +13,12 @@ mod vla_cmd;
 
 use sinkbench_bench::{render_cmd, tasks_cmd};
 
+/// mimalloc keeps freed pages for reuse; glibc's malloc hands a training step's large buffers
+/// back to the kernel and faults them in again on the next step (docs/training.md, Speed).
+#[cfg(not(target_env = "msvc"))]
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "sinkbench",

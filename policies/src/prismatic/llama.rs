@@ -190,7 +190,7 @@ impl Llama {
             )?;
             x = (x + a)?;
             let h = self.kernels.rms_norm(&layer.post_norm, &x)?;
-            let g = candle_nn::ops::silu(&layer.gate.forward(&h)?)?;
+            let g = self.kernels.silu(&layer.gate.forward(&h)?)?;
             let m = layer.down.forward(&(g * layer.up.forward(&h)?)?)?;
             x = (x + m)?;
         }

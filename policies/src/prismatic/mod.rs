@@ -7,7 +7,8 @@
 //! [`model`] decodes greedily, alone or, through a [`batcher`], in batches across the trials
 //! running at once; [`policy`] turns the tokens into an ECoT chain (crate::ecot) and
 //! a Bridge action (crate::openvla). [`config`] and [`weights`] read the checkpoint folder;
-//! [`init`] lists the tensors of a model that starts from nothing (`sinkbench train`).
+//! [`init`] lists the tensors of a model that starts from nothing (`sinkbench train`), which
+//! trains through [`kernels`] and, on the CPU, the fused backward passes of [`grad_ops`].
 //!
 //! The golden tests (tests/policies_golden.rs) check every stage against a tiny checkpoint of
 //! the exact architecture built with timm and transformers (policies/reference/).
@@ -15,6 +16,7 @@
 pub mod batcher;
 pub mod config;
 pub mod error;
+pub mod grad_ops;
 pub mod init;
 pub mod kernels;
 pub mod llama;

@@ -196,10 +196,7 @@ impl Block {
         let k = self.kernels;
         let a = scale(self.attention(&k.layer_norm(&self.norm1, x)?)?, &self.ls1)?;
         let x = (x + a)?;
-        let h = self
-            .fc1
-            .forward(&k.layer_norm(&self.norm2, &x)?)?
-            .gelu_erf()?;
+        let h = k.gelu_erf(&self.fc1.forward(&k.layer_norm(&self.norm2, &x)?)?)?;
         let m = scale(self.fc2.forward(&h)?, &self.ls2)?;
         Ok((x + m)?)
     }
