@@ -96,6 +96,14 @@ impl Arm {
             None => format!("{}-s{}", self.recipe, self.seed),
         }
     }
+
+    /// The arm its seeds pool into: `ecot`, `rad-a-new_object`.
+    pub fn group(&self) -> String {
+        match &self.axis {
+            Some(a) => format!("{}-{a}", self.recipe),
+            None => self.recipe.to_string(),
+        }
+    }
 }
 
 /// The report's paired comparisons, (B, A): B against A.
@@ -105,16 +113,6 @@ pub const COMPARISONS: &[(&str, &str)] = &[
     ("ecot-gt", "ecot"),
     ("ecot", "openvla"),
 ];
-
-impl Arm {
-    /// The arm its seeds pool into: `ecot`, `rad-a-new_object`.
-    pub fn group(&self) -> String {
-        match &self.axis {
-            Some(a) => format!("{}-{a}", self.recipe),
-            None => self.recipe.to_string(),
-        }
-    }
-}
 
 impl ExperimentOptions {
     /// The arms, in the order they are trained.

@@ -30,28 +30,45 @@ fn last_dim(l: &Layout) -> usize {
     l.shape().dims().last().copied().unwrap_or(1).max(1)
 }
 
-/// Maps rows of `width` of `a` (and the same rows of `b`) to rows of the output.
+/// Maps rows of `width` of `a` (and the same rows of `b`) to rows of the output; `f` gets the
+/// row's index too.
 fn rows2(
     a: &[f32],
     b: &[f32],
     width: usize,
-    f: impl Fn(&[f32], &[f32], &mut [f32]) + Sync,
+    f: impl Fn(usize, &[f32], &[f32], &mut [f32]) + Sync,
 ) -> Vec<f32> {
     let mut out = vec![0f32; a.len()];
     let rows_per_task = (GRAIN / width).max(1);
     out.par_chunks_mut(width * rows_per_task)
         .zip(a.par_chunks(width * rows_per_task))
         .zip(b.par_chunks(width * rows_per_task))
-        .for_each(|((o, a), b)| {
-            for ((o, a), b) in o
+        .enumerate()
+        .for_each(|(task, ((o, a), b))| {
+            let rows = o
                 .chunks_mut(width)
                 .zip(a.chunks(width))
-                .zip(b.chunks(width))
-            {
-                f(a, b, o);
+                .zip(b.chunks(width));
+            for (k, ((o, a), b)) in rows.enumerate() {
+                f(task * rows_per_task + k, a, b, o);
             }
         });
     out
+}
+
+/// Maps rows of `width` of `a` to rows of the output.
+fn rows(a: &[f32], width: usize, f: impl Fn(&[f32], &mut [f32]) + Sync) -> Vec<f32> {
+    rows2(a, a, width, |_, a, _, o| f(a, o))
+}
+
+/// The three inputs of a three-argument op, as f32 slices.
+fn slices3<'a>(
+    (s1, l1): (&'a CpuStorage, &Layout),
+    (s2, l2): (&'a CpuStorage, &Layout),
+    (s3, l3): (&'a CpuStorage, &Layout),
+    op: &str,
+) -> candle_core::Result<(&'a [f32], &'a [f32], &'a [f32])> {
+    Ok((slice(s1, l1, op)?, slice(s2, l2, op)?, slice(s3, l3, op)?))
 }
 
 fn elementwise(a: &[f32], f: impl Fn(f32) -> f32 + Sync) -> Vec<f32> {
@@ -94,7 +111,7 @@ impl CustomOp1 for Softmax {
     }
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
         let x = slice(s, l, self.name())?;
-        let out = rows2(x, x, last_dim(l), |x, _, o| {
+        let out = rows(x, last_dim(l), |x, o| {
             let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let mut sum = 0f32;
             for (o, &v) in o.iter_mut().zip(x) {
@@ -125,7 +142,7 @@ impl CustomOp2 for SoftmaxGrad {
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let (y, g) = (slice(s1, l1, self.name())?, slice(s2, l2, self.name())?);
-        let out = rows2(y, g, last_dim(l1), |y, g, o| {
+        let out = rows2(y, g, last_dim(l1), |_, y, g, o| {
             let dot: f32 = y.iter().zip(g).map(|(a, b)| a * b).sum();
             for ((o, &y), &g) in o.iter_mut().zip(y).zip(g) {
                 *o = y * (g - dot);
@@ -249,8 +266,8 @@ impl CustomOp2 for RmsNorm {
             bail!("rms-norm: weight of {} for rows of {d}", w.len())
         }
         let eps = self.0;
-        let out = rows2(x, x, d, |x, _, o| {
-            let r = 1.0 / (x.iter().map(|v| v * v).sum::<f32>() / d as f32 + eps).sqrt();
+        let out = rows(x, d, |x, o| {
+            let r = rms_scale(x, eps);
             for ((o, &x), &w) in o.iter_mut().zip(x).zip(w) {
                 *o = x * r * w;
             }
@@ -267,8 +284,9 @@ impl CustomOp2 for RmsNorm {
         let (xs, ws, gs) = (host(x)?, host(w)?, host(grad)?);
         let d = ws.len();
         let eps = self.0;
-        let gx = rows2(&xs, &gs, d, |x, g, o| {
-            let r = 1.0 / (x.iter().map(|v| v * v).sum::<f32>() / d as f32 + eps).sqrt();
+        let scale: Vec<f32> = xs.par_chunks(d).map(|x| rms_scale(x, eps)).collect();
+        let gx = rows2(&xs, &gs, d, |row, x, g, o| {
+            let r = scale[row];
             let dot: f32 = x.iter().zip(g).zip(&ws).map(|((x, g), w)| x * g * w).sum();
             let k = r * r * r * dot / d as f32;
             for (((o, &x), &g), &w) in o.iter_mut().zip(x).zip(g).zip(&ws) {
@@ -276,8 +294,7 @@ impl CustomOp2 for RmsNorm {
             }
         });
         let mut gw = vec![0f32; d];
-        for (x, g) in xs.chunks(d).zip(gs.chunks(d)) {
-            let r = 1.0 / (x.iter().map(|v| v * v).sum::<f32>() / d as f32 + eps).sqrt();
+        for ((x, g), &r) in xs.chunks(d).zip(gs.chunks(d)).zip(&scale) {
             for ((acc, &x), &g) in gw.iter_mut().zip(x).zip(g) {
                 *acc += g * x * r;
             }
@@ -292,6 +309,11 @@ impl CustomOp2 for RmsNorm {
 /// RMS norm over the last axis with weight `w`, with a fused backward.
 pub fn rms_norm(x: &Tensor, w: &Tensor, eps: f32) -> candle_core::Result<Tensor> {
     x.contiguous()?.apply_op2(&w.contiguous()?, RmsNorm(eps))
+}
+
+/// A row's RMS norm scale, 1 / sqrt(mean(x²) + eps).
+fn rms_scale(x: &[f32], eps: f32) -> f32 {
+    1.0 / (x.iter().map(|v| v * v).sum::<f32>() / x.len() as f32 + eps).sqrt()
 }
 
 struct LayerNorm(f32);
@@ -317,14 +339,13 @@ impl CustomOp3 for LayerNorm {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let x = slice(s1, l1, self.name())?;
-        let (w, b) = (slice(s2, l2, self.name())?, slice(s3, l3, self.name())?);
+        let (x, w, b) = slices3((s1, l1), (s2, l2), (s3, l3), self.name())?;
         let d = last_dim(l1);
         if w.len() != d || b.len() != d {
             bail!("layer-norm: weight and bias of {} for rows of {d}", w.len())
         }
         let eps = self.0;
-        let out = rows2(x, x, d, |x, _, o| {
+        let out = rows(x, d, |x, o| {
             let (mean, rstd) = moments(x, eps);
             for (((o, &x), &w), &b) in o.iter_mut().zip(x).zip(w).zip(b) {
                 *o = (x - mean) * rstd * w + b;
@@ -343,8 +364,9 @@ impl CustomOp3 for LayerNorm {
         let (xs, ws, gs) = (host(x)?, host(w)?, host(grad)?);
         let d = ws.len();
         let eps = self.0;
-        let gx = rows2(&xs, &gs, d, |x, g, o| {
-            let (mean, rstd) = moments(x, eps);
+        let stats: Vec<(f32, f32)> = xs.par_chunks(d).map(|x| moments(x, eps)).collect();
+        let gx = rows2(&xs, &gs, d, |row, x, g, o| {
+            let (mean, rstd) = stats[row];
             let (mut m1, mut m2) = (0f32, 0f32);
             for ((&x, &g), &w) in x.iter().zip(g).zip(&ws) {
                 let gw = g * w;
@@ -358,8 +380,7 @@ impl CustomOp3 for LayerNorm {
             }
         });
         let (mut gw, mut gb) = (vec![0f32; d], vec![0f32; d]);
-        for (x, g) in xs.chunks(d).zip(gs.chunks(d)) {
-            let (mean, rstd) = moments(x, eps);
+        for ((x, g), &(mean, rstd)) in xs.chunks(d).zip(gs.chunks(d)).zip(&stats) {
             for (((aw, ab), &x), &g) in gw.iter_mut().zip(gb.iter_mut()).zip(x).zip(g) {
                 *aw += g * (x - mean) * rstd;
                 *ab += g;
@@ -396,8 +417,7 @@ impl CustomOp3 for Rope {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let x = slice(s1, l1, self.name())?;
-        let (cos, sin) = (slice(s2, l2, self.name())?, slice(s3, l3, self.name())?);
+        let (x, cos, sin) = slices3((s1, l1), (s2, l2), (s3, l3), self.name())?;
         let dims = l1.shape().dims();
         let (t, d) = match dims {
             [.., t, d] => (*t, *d),
