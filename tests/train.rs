@@ -510,3 +510,126 @@ fn a_trained_checkpoint_runs_through_eval() {
     let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
     assert!(steps.contains("\"text\":\""), "the model's text is logged");
 }
+
+#[test]
+fn a_shifted_frame_moves_its_chain_with_its_image() {
+    use sinkbench_bench::train::augment::{draw_shifts, shift_chain, shift_image, Shift};
+    use sinkbench_policies::ecot::parse_chain;
+
+    // The image: a marked pixel moves by the shift; pixels shifted in repeat the edge.
+    let side = 6;
+    let mut img = vec![0u8; side * side * 3];
+    let at = |x: usize, y: usize| (y * side + x) * 3;
+    img[at(2, 3)] = 200;
+    img[at(0, 0) + 1] = 90;
+    let s = Shift { dx: 1, dy: -2 };
+    let out = shift_image(&img, side, s).unwrap();
+    assert_eq!(out[at(3, 1)], 200);
+    assert_eq!(out[at(2, 3)], 0);
+    assert_eq!(out[at(0, 0) + 1], 0, "row 0 now shows row 2");
+    assert_eq!(out[at(1, 5)], 0);
+    assert!(shift_image(&img[1..], side, s).is_err());
+    // The chain's 256-px coordinates move by the same fraction of the image.
+    assert_eq!(s.in_chain(32), Shift { dx: 8, dy: -16 });
+
+    // Every collected chain, robot and hand, shifts: boxes and points move (clamped to the
+    // image), and nothing else in the chain changes.
+    let (robot, hand) = datasets();
+    let s = Shift { dx: 40, dy: -30 };
+    let clamp = |v: i32| v.clamp(0, 255);
+    let mut moved = 0;
+    for ds in [robot, hand] {
+        let (_, frames) = data::load(ds, 8, &Selection::default()).unwrap();
+        for f in &frames {
+            let text = shift_chain(&f.chain, s).unwrap();
+            let (a, b) = (
+                parse_chain(&f.chain).reasoning,
+                parse_chain(&text).reasoning,
+            );
+            let (ba, bb) = (
+                a.visible_objects.clone().unwrap(),
+                b.visible_objects.clone().unwrap(),
+            );
+            assert_eq!(ba.len(), bb.len());
+            for (x, y) in ba.iter().zip(&bb) {
+                assert_eq!(x.name, y.name);
+                let [x0, y0, x1, y1] = x.bbox;
+                assert_eq!(
+                    y.bbox,
+                    [
+                        clamp(x0 + 40),
+                        clamp(y0 - 30),
+                        clamp(x1 + 40),
+                        clamp(y1 - 30)
+                    ]
+                );
+            }
+            for (p, q) in a
+                .gripper
+                .clone()
+                .unwrap()
+                .iter()
+                .zip(b.gripper.clone().unwrap())
+            {
+                assert_eq!(q, [clamp(p[0] + 40), clamp(p[1] - 30)]);
+            }
+            let strip = |mut r: sinkbench_policies::ecot::Reasoning| {
+                r.visible_objects = None;
+                r.gripper = None;
+                r
+            };
+            assert_eq!(strip(a), strip(b));
+            moved += usize::from(text != f.chain);
+        }
+        assert!(moved > 0);
+    }
+    assert!(shift_chain("TASK:  two spaces", s).is_err());
+
+    // The tokenizer of a trained checkpoint has every coordinate a shift can write.
+    let tok = Tokenizer::from_file(trained().join("tokenizer.json")).unwrap();
+    let (_, frames) = data::load(robot, 8, &Selection::default()).unwrap();
+    for s in [Shift { dx: 255, dy: 255 }, Shift { dx: -97, dy: 13 }] {
+        let text = shift_chain(&frames[0].chain, s).unwrap();
+        let ids = tok.encode(text.as_str(), false).unwrap().get_ids().to_vec();
+        assert!(!ids.contains(&0), "an unknown piece in {text:?}");
+    }
+
+    // Shifts are drawn from (seed, step) alone, within the bound.
+    let d = draw_shifts(3, 7, 64, 4);
+    assert_eq!(d, draw_shifts(3, 7, 64, 4));
+    assert_ne!(d, draw_shifts(3, 8, 64, 4));
+    assert!(d.iter().all(|s| s.dx.abs() <= 4 && s.dy.abs() <= 4));
+    assert!(d.iter().any(|s| s.dx == 4) && d.iter().any(|s| s.dy == -4));
+    assert!(draw_shifts(3, 7, 5, 0).iter().all(|s| s.is_zero()));
+}
+
+#[test]
+fn a_shifting_run_is_deterministic_and_trains_on_other_pixels() {
+    let mut opts = tiny(Recipe::EcotGt, 4);
+    opts.shift_px = 3;
+    let (a, b, c) = (scratch("shift-a"), scratch("shift-b"), scratch("shift-c"));
+    train(&opts, &a, &Device::Cpu, false, None).unwrap();
+    train(&opts, &b, &Device::Cpu, false, Some(2)).unwrap();
+    train(&opts, &b, &Device::Cpu, false, None).unwrap();
+    let losses = |d: &Path| -> Vec<f64> {
+        curves::read(&d.join("train/loss.csv"), usize::MAX)
+            .unwrap()
+            .into_iter()
+            .map(|r| r.loss)
+            .collect()
+    };
+    assert_eq!(losses(&a), losses(&b));
+    assert_eq!(
+        std::fs::read(a.join("model.safetensors")).unwrap(),
+        std::fs::read(b.join("model.safetensors")).unwrap()
+    );
+    let mut plain = opts.clone();
+    plain.shift_px = 0;
+    train(&plain, &c, &Device::Cpu, false, None).unwrap();
+    // Same initial weights, same frames: the first step's loss differs only by the shifts.
+    assert_ne!(losses(&a)[0], losses(&c)[0]);
+    assert_eq!(
+        std::fs::read(a.join("tokenizer.json")).unwrap(),
+        std::fs::read(c.join("tokenizer.json")).unwrap()
+    );
+}

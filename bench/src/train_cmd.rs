@@ -43,6 +43,10 @@ pub struct TrainArgs {
     /// episodes to their step limit; a trial ends at success); `all` keeps every frame.
     #[arg(long, default_value = "2", value_parser = parse_done_frames)]
     pub done_frames: DoneFrames,
+    /// Largest random translation of a training image, in model-input pixels, with the
+    /// chain's boxes and gripper points moved to match (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub shift_px: usize,
     /// Peak learning rate (AdamW).
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
@@ -97,6 +101,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         ..OptimSettings::default()
     };
     opts.done_frames = a.done_frames.0;
+    opts.shift_px = a.shift_px;
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;
     let device = model_device(&a.device)?;

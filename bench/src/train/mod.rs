@@ -10,6 +10,7 @@
 //! draws the losses. The output folder is a checkpoint: `sinkbench eval --policy ecot
 //! --checkpoint DIR`.
 
+pub mod augment;
 pub mod batch;
 pub mod curves;
 pub mod data;
@@ -60,6 +61,11 @@ pub struct TrainOptions {
     /// made before this option recorded) keeps them all.
     #[serde(default)]
     pub done_frames: Option<usize>,
+    /// The largest random translation of a training frame, in model-input pixels, its chain's
+    /// coordinates moved with it ([`augment`]); 0 (what runs made before this option
+    /// recorded) shifts nothing.
+    #[serde(default)]
+    pub shift_px: usize,
 }
 
 /// How many frames of an episode's `done` tail training keeps by default.
@@ -83,6 +89,7 @@ impl TrainOptions {
             save_every: 100,
             val_frames: 64,
             done_frames: Some(DONE_FRAMES),
+            shift_px: 0,
         }
     }
 }

@@ -23,6 +23,7 @@ use sinkbench_policies::prismatic::weights::Weights;
 use sinkbench_policies::prismatic::{Kernels, PrismaticVla};
 use tokenizers::Tokenizer;
 
+use super::augment;
 use super::batch::{forward, Example};
 use super::curves::{self, LossRow};
 use super::data::{self, validation_episodes, RawFrame, Selection};
@@ -155,6 +156,8 @@ pub fn train(
         bail!("recipe {} needs human-hand training frames", opts.recipe);
     }
 
+    // For the shifted frames' sequences, built as their step draws them.
+    let seq_tokenizer = tokenizer.clone();
     let specs = param_specs(&config, &spec.vits());
     let params = Params::init(&specs, opts.seed, device)?;
     let weights = Weights::from_tensors(params.tensors(), device, DType::F32);
@@ -210,6 +213,8 @@ pub fn train(
             &robot[i].image
         }
     };
+    let builder = SequenceBuilder::new(&seq_tokenizer)?;
+    let action_tok = ActionTokenizer::new(vocab as u32);
     let stop = until.unwrap_or(opts.steps).min(opts.steps);
     for step in start..stop {
         let ts = Instant::now();
@@ -219,21 +224,52 @@ pub fn train(
             (n_robot, split_robot.train.len()),
             (n_human, split_human.train.len()),
         );
-        let mut examples: Vec<Example<'_>> = Vec::with_capacity(opts.batch);
-        for &k in &ri {
-            let (frame, seq) = &split_robot.train[k];
-            examples.push(Example {
-                image: image_of(false, *frame),
-                seq,
-            });
-        }
-        for &k in &hi {
-            let (frame, seq) = &split_human.train[k];
-            examples.push(Example {
-                image: image_of(true, *frame),
-                seq,
-            });
-        }
+        // (human?, index into that split's training frames), robot frames first.
+        let picks: Vec<(bool, usize)> = ri
+            .iter()
+            .map(|&k| (false, k))
+            .chain(hi.iter().map(|&k| (true, k)))
+            .collect();
+        let pick = |(h, k): (bool, usize)| -> &(usize, Sequence) {
+            if h {
+                &split_human.train[k]
+            } else {
+                &split_robot.train[k]
+            }
+        };
+        let shifts = augment::draw_shifts(opts.seed, step, picks.len(), opts.shift_px);
+        let shifted: Vec<Option<(Vec<u8>, Sequence)>> = picks
+            .iter()
+            .zip(&shifts)
+            .map(|(&p, &s)| -> Result<_> {
+                if s.is_zero() {
+                    return Ok(None);
+                }
+                let frame = if p.0 {
+                    &human[pick(p).0]
+                } else {
+                    &robot[pick(p).0]
+                };
+                let image = augment::shift_image(&frame.image, spec.image, s)?;
+                let chain = augment::shift_chain(&frame.chain, s.in_chain(spec.image))?;
+                let seq = frame_sequence(opts, &builder, &action_tok, frame, &chain, p.0)?;
+                Ok(Some((image, seq)))
+            })
+            .collect::<Result<_>>()?;
+        let examples: Vec<Example<'_>> = picks
+            .iter()
+            .zip(&shifted)
+            .map(|(&p, sh)| match sh {
+                Some((image, seq)) => Example { image, seq },
+                None => {
+                    let (frame, seq) = pick(p);
+                    Example {
+                        image: image_of(p.0, *frame),
+                        seq,
+                    }
+                }
+            })
+            .collect();
         let fwd = forward(&model, &examples, spec.image)?;
         let loss = fwd.loss.to_scalar::<f32>()? as f64;
         if !loss.is_finite() {
@@ -364,7 +400,8 @@ fn differences(a: &TrainOptions, b: &TrainOptions) -> String {
         .join("\n")
 }
 
-/// The tokenizer of these frames: both prompts of every instruction, and every chain.
+/// The tokenizer of these frames: both prompts of every instruction, and every chain (and,
+/// from [`VocabBuilder::build`], every pixel coordinate, so shifted chains tokenize too).
 fn build_tokenizer(robot: &[RawFrame], human: &[RawFrame]) -> Result<Tokenizer> {
     let mut b = VocabBuilder::default();
     let mut seen = std::collections::BTreeSet::new();
@@ -415,16 +452,7 @@ fn sequences(
     let episodes: Vec<usize> = frames.iter().map(|f| f.episode).collect();
     let held_out = validation_episodes(&episodes);
     for (i, f) in frames.iter().enumerate() {
-        let text = FrameText {
-            instruction: &f.instruction,
-            chain: &f.chain,
-            action: f.action.map(|a| data::action_ids(&action_tok, &a)),
-        };
-        let seq = if human {
-            builder.human(opts.recipe, &text)?
-        } else {
-            builder.robot(opts.recipe, &text)?
-        };
+        let seq = frame_sequence(opts, &builder, &action_tok, f, &f.chain, human)?;
         if held_out.contains(&f.episode) {
             split.val.push((i, seq));
         } else {
@@ -432,6 +460,27 @@ fn sequences(
         }
     }
     Ok(split)
+}
+
+/// The recipe's sequence of `frame`, with `chain` as its chain (its own, or shifted).
+fn frame_sequence(
+    opts: &TrainOptions,
+    builder: &SequenceBuilder<'_>,
+    action_tok: &ActionTokenizer,
+    frame: &RawFrame,
+    chain: &str,
+    human: bool,
+) -> Result<Sequence> {
+    let text = FrameText {
+        instruction: &frame.instruction,
+        chain,
+        action: frame.action.map(|a| data::action_ids(action_tok, &a)),
+    };
+    if human {
+        builder.human(opts.recipe, &text)
+    } else {
+        builder.robot(opts.recipe, &text)
+    }
 }
 
 /// Validation losses on `val_frames` frames spread over the held-out episodes: all supervised
