@@ -670,3 +670,37 @@ fn tasks_add_wrist_and_behind_gripper_views_and_visual_matching_changes_only_the
         assert_eq!(a[1].3, b[1].3, "the wrist view is unchanged");
     }
 }
+
+#[test]
+fn the_manifest_records_paths_under_the_working_directory_relative_to_it() {
+    use sinkbench_bench::results::manifest::recorded_args;
+    let cwd = std::env::temp_dir().join(format!("sinkbench-cwd-{}", std::process::id()));
+    std::fs::create_dir_all(&cwd).unwrap();
+    let cwd = cwd.canonicalize().unwrap();
+    let under = |p: &str| cwd.join(p).to_string_lossy().into_owned();
+    let args: Vec<String> = vec![
+        under("target/release/sinkbench"),
+        "eval".into(),
+        "--out".into(),
+        under("results/run"),
+        format!("--checkpoint={}", under("checkpoints/a")),
+        "--suite".into(),
+        "/elsewhere/suite.yaml".into(),
+        cwd.to_string_lossy().into_owned(),
+        "--trials=3".into(),
+    ];
+    assert_eq!(
+        recorded_args(&args, &cwd),
+        [
+            "target/release/sinkbench",
+            "eval",
+            "--out",
+            "results/run",
+            "--checkpoint=checkpoints/a",
+            "--suite",
+            "/elsewhere/suite.yaml",
+            ".",
+            "--trials=3",
+        ]
+    );
+}

@@ -95,7 +95,9 @@ impl Manifest {
             crates,
             adapter: None,
             policy: policy.clone(),
-            args: opts.args.clone(),
+            args: std::env::current_dir()
+                .map(|cwd| recorded_args(&opts.args, &cwd))
+                .unwrap_or_else(|_| opts.args.clone()),
             seed: opts.seed,
             trials: opts.trials,
             shard: opts.shard.map(|(i, n)| format!("{i}/{n}")),
@@ -135,6 +137,34 @@ impl Manifest {
         std::fs::rename(tmp, out.join("manifest.json"))?;
         Ok(())
     }
+}
+
+/// The command line as the manifest records it: each absolute path under `cwd` (a word, or the
+/// value of a `--flag=PATH`) made relative to it, so that a committed manifest names no
+/// machine's folders; the rest word for word.
+pub fn recorded_args(args: &[String], cwd: &Path) -> Vec<String> {
+    let cwd = cwd.canonicalize().unwrap_or_else(|_| cwd.to_path_buf());
+    let relative = |word: &str| -> Option<String> {
+        let rest = Path::new(word).strip_prefix(&cwd).ok()?;
+        Some(match rest.as_os_str().is_empty() {
+            true => ".".to_string(),
+            false => rest.to_string_lossy().into_owned(),
+        })
+    };
+    args.iter()
+        .map(|a| {
+            if let Some(r) = relative(a) {
+                return r;
+            }
+            match a.split_once('=') {
+                Some((flag, value)) if flag.starts_with("--") => match relative(value) {
+                    Some(r) => format!("{flag}={r}"),
+                    None => a.clone(),
+                },
+                _ => a.clone(),
+            }
+        })
+        .collect()
 }
 
 /// A suite's path as the manifest records it: relative to the working directory when the file
