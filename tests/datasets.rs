@@ -24,6 +24,7 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
         seed: 1000,
         track_noise_px: 1.5,
         track_noise_m: 0.002,
+        task_episodes: Default::default(),
     }
 }
 
@@ -165,4 +166,55 @@ fn a_hand_dataset_has_no_actions_and_labels_from_the_tracked_hand() {
             > ep.frames.len() / 2
     );
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_task_given_its_own_count_gets_that_many_episodes() {
+    let mut opts = options(
+        EmbodimentKind::Hand,
+        &["train_put_potato_on_towel", "train_pick_up_carrot"],
+    );
+    opts.episodes_per_task = 1;
+    opts.max_attempts = 3;
+    // A task outside the collection is refused before anything runs.
+    let mut bad = opts.clone();
+    bad.task_episodes.insert("train_no_such_task".into(), 3);
+    let d = out("counts");
+    let err = collect(&bad, assets(), 2, None, &d)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("train_no_such_task") && err.contains("hint"),
+        "{err}"
+    );
+    assert!(!d.join("collect.json").exists());
+    // Without counts, collect.json reads as it did before the option existed.
+    let plain = out("counts-plain");
+    collect(&opts, assets(), 2, Some(0), &plain).unwrap();
+    let text = std::fs::read_to_string(plain.join("collect.json")).unwrap();
+    assert!(!text.contains("task_episodes"), "{text}");
+
+    opts.task_episodes.insert("train_pick_up_carrot".into(), 3);
+    assert_eq!(opts.attempts_for("train_pick_up_carrot"), 8);
+    assert_eq!(opts.attempts_for("train_put_potato_on_towel"), 3);
+    let s = collect(&opts, assets(), 2, None, &d).unwrap();
+    assert!(s.complete, "{s:?}");
+    assert_eq!(s.tasks["train_pick_up_carrot"].kept, 3, "{s:?}");
+    assert_eq!(s.tasks["train_put_potato_on_towel"].kept, 1, "{s:?}");
+    let ds = Dataset::open(&d).unwrap();
+    let per = |id: &str| {
+        ds.episodes
+            .iter()
+            .filter(|e| e.sinkbench_task == id)
+            .count()
+    };
+    assert_eq!(
+        (
+            per("train_pick_up_carrot"),
+            per("train_put_potato_on_towel")
+        ),
+        (3, 1)
+    );
+    let _ = std::fs::remove_dir_all(&d);
+    let _ = std::fs::remove_dir_all(&plain);
 }

@@ -8,7 +8,7 @@ mod common;
 use std::path::PathBuf;
 
 use common::assets;
-use sinkbench_bench::experiment::{check_layouts_distinct, run, ExperimentOptions};
+use sinkbench_bench::experiment::{check_layouts_distinct, run, ExperimentOptions, Scaling};
 use sinkbench_bench::results::rows::read_rows;
 use sinkbench_bench::train::ModelSize;
 
@@ -42,6 +42,12 @@ fn options(dir: &std::path::Path) -> ExperimentOptions {
         rad_a_axes: vec![sinkbench_tasks::spec::Axis::Compositional],
         jobs: 2,
         device: "cpu".into(),
+        scaling: Some(Scaling {
+            instruction: "put the bottle on the plate".into(),
+            human_tasks: vec!["human_put_bottle_on_plate".into()],
+            eval_tasks: vec!["put_bottle_on_plate".into()],
+            factors: vec![2.0],
+        }),
     }
 }
 
@@ -59,11 +65,13 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             "ecot-gt-s0",
             "rad-s0",
             "openvla-s0",
-            "rad-a-compositional-s0"
+            "rad-a-compositional-s0",
+            "ecot-gt-x2-s0",
+            "rad-x2-s0"
         ]
     );
     let mut seeds = None;
-    for arm in &arms {
+    for arm in &arms[..5] {
         let rows = read_rows(&opts.out.join("evals").join(arm).join("trials.csv")).unwrap();
         assert_eq!(rows.len(), 2, "{arm}: one trial of each of the two tasks");
         // Paired: every arm plays the same layouts.
@@ -75,6 +83,28 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             .join("model.safetensors")
             .exists());
     }
+    // The scaled models: trained on twice the bottle videos (the collection kept 4 of that
+    // task, the other models 2), scored on its task alone, on the main arms' trials.
+    let hand = sinkbench_bench::dataset::read::Dataset::open(&opts.data.join("hand")).unwrap();
+    assert_eq!(hand.episodes.len(), 4);
+    for arm in &arms[5..] {
+        let rows = read_rows(&opts.out.join("evals").join(arm).join("trials.csv")).unwrap();
+        assert_eq!(rows.len(), 1, "{arm}");
+        assert_eq!(rows[0].task, "put_bottle_on_plate");
+        assert!(
+            seeds.as_ref().unwrap().contains(&rows[0].seed),
+            "{arm}: paired"
+        );
+    }
+    let frames = |arm: &str| -> usize {
+        let o: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(opts.checkpoints.join(arm).join("train/options.json"))
+                .unwrap(),
+        )
+        .unwrap();
+        o["human_caps"][0]["episodes"].as_u64().unwrap() as usize
+    };
+    assert_eq!((frames("rad-s0"), frames("rad-x2-s0")), (2, 4));
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     for arm in &arms {
         assert!(report.contains(arm.as_str()), "{arm} in the report");
@@ -85,6 +115,8 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         "**rad** against **ecot**",
         "## Reasoning",
         "## Power",
+        "## Data scaling: \"put the bottle on the plate\"",
+        "| recipe | 1x | 2x |",
         "## Stages",
         "| data/robot |",
         "| eval/rad-s0 |",
@@ -108,6 +140,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     leaky.suites = vec![root().join("tasks/train/robot.yaml")];
     leaky.tasks = vec!["train_put_carrot_on_plate".into()];
     leaky.eval_seed = 1000;
+    leaky.scaling = None;
     let err = check_layouts_distinct(
         &leaky,
         assets(),

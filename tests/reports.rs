@@ -323,3 +323,53 @@ fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_average
     assert!(r.contains("| ecot | **all** | 40 | 1.00 | 30.0 |"), "{r}");
     assert!(r.contains("| rad | **all** | 60 | 1.00 | 10.0 |"), "{r}");
 }
+
+#[test]
+fn the_scaling_table_scores_each_model_on_the_scaled_tasks_trials_only() {
+    use sinkbench_bench::results::scaling::{scaling_markdown, ScalingRun};
+    // The 1x model was evaluated on every task; only the tape task's trials count.
+    let mut main: Vec<TrialRow> = (0..4)
+        .map(|k| row("new_object", "pick_up_tape", k, 0.0))
+        .collect();
+    main.extend((0..4).map(|k| row("new_object", "pick_up_cup", k, 1.0)));
+    main[0].score = 1.0;
+    let scaled: Vec<TrialRow> = (0..4)
+        .map(|k| {
+            row(
+                "new_object",
+                "pick_up_tape",
+                k,
+                [1.0, 1.0, 0.5, 0.0][k as usize],
+            )
+        })
+        .collect();
+    let tasks = ["pick_up_tape".to_string()].into_iter().collect();
+    let md = scaling_markdown(
+        "pick up the tape",
+        &tasks,
+        &[
+            ScalingRun {
+                recipe: "rad".into(),
+                factor: 6.0,
+                videos: 240,
+                rows: &scaled,
+            },
+            ScalingRun {
+                recipe: "rad".into(),
+                factor: 1.0,
+                videos: 40,
+                rows: &main,
+            },
+        ],
+    );
+    assert!(md.contains("| recipe | 1x | 6x |"), "{md}");
+    // 1x: one success in 4 (Wilson interval); 6x: mean 0.625 (bootstrap).
+    let (lo, hi) = sinkbench_bench::stats::wilson(1.0, 4, 1.959964);
+    assert!(
+        md.contains(&format!(
+            "| rad | 0.25 [{lo:.2}, {hi:.2}], n=4, 40 videos | 0.62"
+        )),
+        "{md}"
+    );
+    assert!(md.contains("n=4, 240 videos |"), "{md}");
+}

@@ -53,6 +53,7 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
                 seed,
                 track_noise_px: 1.5,
                 track_noise_m: 0.002,
+                task_episodes: Default::default(),
             };
             let out = dir.join(name);
             collect(&opts, assets(), 2, None, &out).expect("collects");
@@ -632,4 +633,42 @@ fn a_shifting_run_is_deterministic_and_trains_on_other_pixels() {
         std::fs::read(a.join("tokenizer.json")).unwrap(),
         std::fs::read(c.join("tokenizer.json")).unwrap()
     );
+}
+
+#[test]
+fn a_capped_task_keeps_its_first_episodes_and_the_others_all() {
+    use sinkbench_bench::train::data::EpisodeCap;
+    let (_, hand) = datasets();
+    let episodes = |sel: &Selection| -> Vec<usize> {
+        let (_, frames) = data::load(hand, 8, sel).unwrap();
+        let mut e: Vec<usize> = frames.iter().map(|f| f.episode).collect();
+        e.dedup();
+        e
+    };
+    let all = episodes(&Selection::default());
+    assert_eq!(all, [0, 1, 2]);
+    let cap = |task: &str, n| Selection {
+        caps: vec![EpisodeCap {
+            task: task.into(),
+            episodes: n,
+        }],
+        ..Selection::default()
+    };
+    assert_eq!(episodes(&cap(TASK_HAND, 2)), [0, 1]);
+    assert!(data::load(hand, 8, &cap(TASK_HAND, 0)).is_err());
+    assert_eq!(episodes(&cap("human_pick_up_tape", 0)), all);
+    let err = data::load(hand, 8, &cap(TASK_HAND, 4))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("4 episodes") && err.contains("3 there") && err.contains("--task-episodes"),
+        "{err}"
+    );
+    // A recipe without human videos refuses a cap.
+    let mut o = tiny(Recipe::Ecot, 1);
+    o.human_caps = cap(TASK_HAND, 1).caps;
+    let err = train(&o, &scratch("cap"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--human-episodes"), "{err}");
 }

@@ -72,6 +72,30 @@ pub struct CollectOptions {
     pub track_noise_px: f64,
     /// Tracking noise on the 3-D positions MOVE is labelled from (m, standard deviation).
     pub track_noise_m: f64,
+    /// Tasks (by id) that get their own episode count instead of `episodes_per_task` (a
+    /// data-scaling study's task); absent from collect.json when empty, so collections made
+    /// before it existed still resume.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub task_episodes: BTreeMap<String, u32>,
+}
+
+impl CollectOptions {
+    /// Successful episodes wanted of the task `id`.
+    pub fn episodes_for(&self, id: &str) -> u32 {
+        self.task_episodes
+            .get(id)
+            .copied()
+            .unwrap_or(self.episodes_per_task)
+    }
+
+    /// Most trials run of the task `id`: `max_attempts`, or for a task with its own count at
+    /// least twice that count plus 2.
+    pub fn attempts_for(&self, id: &str) -> u32 {
+        match self.task_episodes.get(id) {
+            Some(&n) => self.max_attempts.max(2 * n + 2),
+            None => self.max_attempts,
+        }
+    }
 }
 
 /// One finished trial, as the ledger records it.
@@ -169,6 +193,13 @@ pub fn collect(
     out: &Path,
 ) -> Result<CollectSummary> {
     let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
+    if let Some(id) = opts
+        .task_episodes
+        .keys()
+        .find(|id| !tasks.iter().any(|t| &t.id == *id))
+    {
+        bail!("--task-episodes names `{id}`, which is not among the collected tasks\nhint: `sinkbench tasks` lists the suites' task ids");
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let opts_path = out.join("collect.json");
     if let Ok(text) = std::fs::read_to_string(&opts_path) {
@@ -229,8 +260,8 @@ pub fn collect(
             let lines: Vec<&LedgerLine> = ledger.iter().filter(|l| l.task == task.id).collect();
             let kept = lines.iter().filter(|l| l.kept).count() as u32;
             let next = lines.iter().map(|l| l.trial + 1).max().unwrap_or(0);
-            let want = opts.episodes_per_task.saturating_sub(kept);
-            let room = opts.max_attempts.saturating_sub(next);
+            let want = opts.episodes_for(&task.id).saturating_sub(kept);
+            let room = opts.attempts_for(&task.id).saturating_sub(next);
             todo.extend((next..next + want.min(room)).map(|k| (t, k)));
         }
         if todo.is_empty() {
@@ -324,7 +355,7 @@ fn finalize(
             .filter(|l| l.task == task.id && l.kept)
             .collect();
         kept.sort_by_key(|l| l.trial);
-        for l in kept.into_iter().take(opts.episodes_per_task as usize) {
+        for l in kept.into_iter().take(opts.episodes_for(&task.id) as usize) {
             let ep = read::read_episode(&staged_path(out, &task.id, l.trial))?;
             let instruction = ep
                 .frames

@@ -23,6 +23,9 @@ pub struct CollectArgs {
     /// Successful episodes kept per task.
     #[arg(long, default_value_t = 10)]
     pub episodes_per_task: u32,
+    /// A task with its own episode count, `TASK_ID=N` (repeatable): a data-scaling study's.
+    #[arg(long, value_parser = parse_task_episodes)]
+    pub task_episodes: Vec<(String, u32)>,
     /// Most trials run per task (default: twice the episodes wanted, plus 2).
     #[arg(long)]
     pub max_attempts: Option<u32>,
@@ -67,6 +70,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         seed: args.seed,
         track_noise_px: args.track_noise_px,
         track_noise_m: args.track_noise_m,
+        task_episodes: args.task_episodes.iter().cloned().collect(),
     };
     let t0 = std::time::Instant::now();
     let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;
@@ -172,4 +176,15 @@ pub fn dataset(cmd: &DatasetCmd) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `TASK_ID=N`.
+fn parse_task_episodes(s: &str) -> Result<(String, u32), String> {
+    let (id, n) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected TASK_ID=N, e.g. human_pick_up_tape=120"))?;
+    let n = n
+        .parse()
+        .map_err(|_| format!("`{s}`: the count `{n}` is not a whole number"))?;
+    Ok((id.to_string(), n))
 }

@@ -25,8 +25,10 @@ use crate::dataset::read::Dataset;
 use crate::policy_spec::{ModelSettings, PolicySpec};
 use crate::results::arms::{self, ArmRuns};
 use crate::results::rows::{read_rows, TrialRow};
+use crate::results::scaling::{scaling_markdown, ScalingRun};
 use crate::results::{agreement, plots, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
+use crate::train::data::EpisodeCap;
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
 use crate::trial::{EmbodimentKind, TrialConfig};
 
@@ -75,6 +77,50 @@ pub struct ExperimentOptions {
     pub jobs: usize,
     /// Training and evaluation device.
     pub device: String,
+    /// The data-scaling study (the paper's Table II), when run.
+    pub scaling: Option<Scaling>,
+}
+
+/// The data-scaling study: `ecot-gt` and `rad` (first seed) trained again with more human
+/// videos of one task, scored on that task's evaluation tasks. The hand collection gets the
+/// largest factor's episodes of the scaled human tasks; every other model trains on the
+/// first `episodes_per_task` of them (1x), as if the collection had stopped there.
+#[derive(Clone, Debug)]
+pub struct Scaling {
+    /// The instruction, for the report (`pick up the tape`).
+    pub instruction: String,
+    /// The human-suite tasks whose videos are scaled.
+    pub human_tasks: Vec<String>,
+    /// The evaluation task globs the scaled models are scored on.
+    pub eval_tasks: Vec<String>,
+    /// Factors over 1x (the main arms), each a model per recipe: 2.5 and 6.
+    pub factors: Vec<f64>,
+}
+
+impl Scaling {
+    /// The paper's: "pick up the tape" at 1x, 2.5x and 6x.
+    pub fn tape() -> Self {
+        Scaling {
+            instruction: "pick up the tape".into(),
+            human_tasks: vec![
+                "human_pick_up_tape".into(),
+                "human_pick_up_tape_new_scene".into(),
+            ],
+            eval_tasks: vec!["pick_up_tape*".into()],
+            factors: vec![2.5, 6.0],
+        }
+    }
+
+    /// Episodes of each scaled task at `factor` (1x: `per_task`).
+    pub fn episodes(&self, per_task: u32, factor: f64) -> u32 {
+        (factor * f64::from(per_task)).round() as u32
+    }
+
+    /// Episodes of each scaled task the hand collection keeps: the largest factor's.
+    pub fn collected(&self, per_task: u32) -> u32 {
+        let top = self.factors.iter().copied().fold(1.0, f64::max);
+        self.episodes(per_task, top)
+    }
 }
 
 /// One trained model of the experiment.
@@ -86,22 +132,22 @@ pub struct Arm {
     pub axis: Option<Axis>,
     /// Model seed.
     pub seed: u64,
+    /// A scaled model of the data-scaling study: its factor over 1x.
+    pub scale: Option<f64>,
 }
 
 impl Arm {
-    /// Its folder name: `ecot-s0`, `rad-a-new_object-s0`.
+    /// Its folder name: `ecot-s0`, `rad-a-new_object-s0`, `rad-x2.5-s0`.
     pub fn name(&self) -> String {
-        match &self.axis {
-            Some(a) => format!("{}-{a}-s{}", self.recipe, self.seed),
-            None => format!("{}-s{}", self.recipe, self.seed),
-        }
+        format!("{}-s{}", self.group(), self.seed)
     }
 
-    /// The arm its seeds pool into: `ecot`, `rad-a-new_object`.
+    /// The arm its seeds pool into: `ecot`, `rad-a-new_object`, `rad-x2.5`.
     pub fn group(&self) -> String {
-        match &self.axis {
-            Some(a) => format!("{}-{a}", self.recipe),
-            None => self.recipe.to_string(),
+        match (&self.axis, self.scale) {
+            (Some(a), _) => format!("{}-{a}", self.recipe),
+            (None, Some(f)) => format!("{}-x{f}", self.recipe),
+            (None, None) => self.recipe.to_string(),
         }
     }
 }
@@ -124,6 +170,7 @@ impl ExperimentOptions {
                     recipe,
                     axis: None,
                     seed,
+                    scale: None,
                 });
             }
         }
@@ -132,13 +179,25 @@ impl ExperimentOptions {
             recipe: Recipe::Openvla,
             axis: None,
             seed: first,
+            scale: None,
         });
         for &axis in &self.rad_a_axes {
             arms.push(Arm {
                 recipe: Recipe::RadA,
                 axis: Some(axis),
                 seed: first,
+                scale: None,
             });
+        }
+        for &f in self.scaling.iter().flat_map(|s| &s.factors) {
+            for recipe in [Recipe::EcotGt, Recipe::Rad] {
+                arms.push(Arm {
+                    recipe,
+                    axis: None,
+                    seed: first,
+                    scale: Some(f),
+                });
+            }
         }
         arms
     }
@@ -234,6 +293,14 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
             &hand,
         ),
     ] {
+        let task_episodes = match (&opts.scaling, embodiment) {
+            (Some(s), EmbodimentKind::Hand) => s
+                .human_tasks
+                .iter()
+                .map(|t| (t.clone(), s.collected(opts.episodes_per_task)))
+                .collect(),
+            _ => BTreeMap::new(),
+        };
         stage(&opts.out, name, progress, || {
             let c = CollectOptions {
                 suites: vec![suite.clone()],
@@ -244,6 +311,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 seed,
                 track_noise_px: 2.0,
                 track_noise_m: 0.003,
+                task_episodes,
             };
             let s = collect(&c, assets, opts.jobs, None, dir)?;
             if !s.complete {
@@ -285,6 +353,17 @@ fn train_arm(
     }
     t.axis = arm.axis;
     t.seed = arm.seed;
+    if let (Some(s), true) = (&opts.scaling, arm.recipe.uses_human()) {
+        let n = s.episodes(opts.episodes_per_task, arm.scale.unwrap_or(1.0)) as usize;
+        t.human_caps = s
+            .human_tasks
+            .iter()
+            .map(|task| EpisodeCap {
+                task: task.clone(),
+                episodes: n,
+            })
+            .collect();
+    }
     t.steps = opts.steps;
     t.batch = opts.batch;
     t.eval_every = (opts.steps / 9).max(1);
@@ -317,7 +396,7 @@ fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets
     )?;
     let e = EvalOptions {
         suites: opts.suites.clone(),
-        tasks: opts.tasks.clone(),
+        tasks: eval_tasks(opts, arm),
         trials: opts.trials,
         seed: opts.eval_seed,
         jobs: opts.jobs,
@@ -334,6 +413,14 @@ fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets
     Ok(())
 }
 
+/// The evaluation task globs of `arm`: a scaled model's are the scaled task's.
+fn eval_tasks(opts: &ExperimentOptions, arm: &Arm) -> Vec<String> {
+    match (&opts.scaling, arm.scale) {
+        (Some(s), Some(_)) => s.eval_tasks.clone(),
+        _ => opts.tasks.clone(),
+    }
+}
+
 /// Fails when an evaluation trial's seed is one the collections drew (a layout trained on).
 pub fn check_layouts_distinct(
     opts: &ExperimentOptions,
@@ -346,7 +433,13 @@ pub fn check_layouts_distinct(
             collected.insert(e.seed);
         }
     }
-    for task in select_tasks(&opts.suites, &opts.tasks, assets)? {
+    let mut selections = vec![opts.tasks.clone()];
+    selections.extend(opts.scaling.iter().map(|s| s.eval_tasks.clone()));
+    let mut tasks = Vec::new();
+    for globs in &selections {
+        tasks.extend(select_tasks(&opts.suites, globs, assets)?);
+    }
+    for task in tasks {
         for k in 0..opts.trials {
             let s = trial_seed(opts.eval_seed, &task.id, task.version, k);
             if collected.contains(&s) {
@@ -391,6 +484,9 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     md.push_str(&arms::comparisons_markdown(&grouped, COMPARISONS));
     md.push_str(&arms::reasoning_markdown(&grouped));
     md.push_str(&agreement::power_markdown(&runs));
+    if let Some(s) = &opts.scaling {
+        md.push_str(&scaling_section(opts, s, &runs, assets)?);
+    }
     md.push_str("\n## Stages\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in finished(&opts.out)?.values() {
         md.push_str(&format!(
@@ -401,4 +497,40 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     std::fs::write(opts.out.join("report.md"), md)?;
     plots::write_axis_plots(&opts.out, "report-axes", &runs)?;
     Ok(())
+}
+
+/// The scaling table: `ecot-gt` and `rad` of the first seed at 1x (the main arms) and at each
+/// factor, on the scaled task's evaluation tasks.
+fn scaling_section(
+    opts: &ExperimentOptions,
+    s: &Scaling,
+    runs: &[(String, Vec<TrialRow>)],
+    assets: &SimAssets,
+) -> Result<String> {
+    let tasks: BTreeSet<String> = select_tasks(&opts.suites, &s.eval_tasks, assets)?
+        .into_iter()
+        .map(|t| t.id)
+        .collect();
+    let first = opts.seeds.first().copied().unwrap_or(0);
+    let mut cells = Vec::new();
+    for factor in std::iter::once(None).chain(s.factors.iter().copied().map(Some)) {
+        for recipe in [Recipe::EcotGt, Recipe::Rad] {
+            let arm = Arm {
+                recipe,
+                axis: None,
+                seed: first,
+                scale: factor,
+            };
+            if let Some((_, rows)) = runs.iter().find(|(n, _)| *n == arm.name()) {
+                let f = factor.unwrap_or(1.0);
+                cells.push(ScalingRun {
+                    recipe: recipe.to_string(),
+                    factor: f,
+                    videos: s.episodes(opts.episodes_per_task, f) as usize * s.human_tasks.len(),
+                    rows,
+                });
+            }
+        }
+    }
+    Ok(scaling_markdown(&s.instruction, &tasks, &cells))
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use sinkbench_bench::experiment::{run, ExperimentOptions};
+use sinkbench_bench::experiment::{run, ExperimentOptions, Scaling};
 use sinkbench_bench::train::ModelSize;
 use sinkbench_sim::assets::SimAssets;
 use sinkbench_tasks::spec::Axis;
@@ -80,6 +80,10 @@ pub struct RadArgs {
     /// cpu or cuda[:N].
     #[arg(long, default_value = "cpu")]
     pub device: String,
+    /// The data-scaling study's factors over 1x for "pick up the tape" (the paper's Table
+    /// II): ecot-gt and rad retrained with that many times its human videos; `none` skips it.
+    #[arg(long, value_delimiter = ',', default_value = "2.5,6")]
+    pub scaling: Vec<String>,
 }
 
 /// Runs `sinkbench experiment`.
@@ -113,8 +117,29 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         rad_a_axes: a.rad_a_axes.clone(),
         jobs: a.jobs,
         device: a.device.clone(),
+        scaling: scaling(&a.scaling)?,
     };
     run(&opts, &SimAssets::load_default()?, true)?;
     eprintln!("wrote {}", opts.out.join("report.md").display());
     Ok(())
+}
+
+/// `--scaling 2.5,6` or `none`.
+fn scaling(words: &[String]) -> Result<Option<Scaling>> {
+    if words.iter().any(|w| w == "none") {
+        return Ok(None);
+    }
+    let factors = words
+        .iter()
+        .map(|w| match w.parse::<f64>() {
+            Ok(f) if f > 1.0 && f.is_finite() => Ok(f),
+            _ => Err(anyhow::anyhow!(
+                "--scaling: `{w}` is not a factor above 1 (e.g. 2.5,6), nor `none`"
+            )),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some(Scaling {
+        factors,
+        ..Scaling::tape()
+    }))
 }

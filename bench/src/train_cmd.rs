@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use sinkbench_bench::policy_spec::model_device;
+use sinkbench_bench::train::data::EpisodeCap;
 use sinkbench_bench::train::{train, ModelSize, OptimSettings, Recipe, TrainOptions};
 use sinkbench_tasks::spec::Axis;
 
@@ -43,6 +44,10 @@ pub struct TrainArgs {
     /// episodes to their step limit; a trial ends at success); `all` keeps every frame.
     #[arg(long, default_value = "2", value_parser = parse_done_frames)]
     pub done_frames: DoneFrames,
+    /// At most N human-video episodes of a task, `TASK_ID=N`, repeatable (the data-scaling
+    /// study: `--human-episodes human_pick_up_tape=50`); the first N by episode index.
+    #[arg(long, value_parser = parse_cap)]
+    pub human_episodes: Vec<EpisodeCap>,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -102,6 +107,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     };
     opts.done_frames = a.done_frames.0;
     opts.shift_px = a.shift_px;
+    opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;
     let device = model_device(&a.device)?;
@@ -134,4 +140,19 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         s.out.display()
     );
     Ok(())
+}
+
+/// `--human-episodes TASK_ID=N`.
+fn parse_cap(s: &str) -> Result<EpisodeCap, String> {
+    let (task, n) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected TASK_ID=N, e.g. human_pick_up_tape=50"))?;
+    let episodes = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: the count `{n}` is not a whole number"))?;
+    Ok(EpisodeCap {
+        task: task.to_string(),
+        episodes,
+    })
 }

@@ -6,5 +6,6 @@ pub mod arms;
 pub mod manifest;
 pub mod plots;
 pub mod rows;
+pub mod scaling;
 pub mod summary;
 pub mod video;

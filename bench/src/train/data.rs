@@ -45,6 +45,18 @@ pub struct Selection {
     /// How many frames of each episode's `done` tail to keep ([`trim_done`]); `None` keeps
     /// them all.
     pub done_frames: Option<usize>,
+    /// At most so many episodes of some tasks (a data-scaling study).
+    pub caps: Vec<EpisodeCap>,
+}
+
+/// The first `episodes` episodes (by index) of the task `task`: how a data-scaling study
+/// gives one task 1x, 2.5x or 6x its human videos.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeCap {
+    /// The sinkbench task id the episodes were collected as (`human_pick_up_tape`).
+    pub task: String,
+    /// How many of its episodes to keep.
+    pub episodes: usize,
 }
 
 /// The SUBTASK of a frame whose task is finished.
@@ -73,12 +85,33 @@ pub fn load(
     selection: &Selection,
 ) -> Result<(DatasetKind, Vec<RawFrame>)> {
     let ds = Dataset::open(root)?;
-    let episodes: Vec<usize> = ds
+    let mut episodes: Vec<usize> = ds
         .episodes
         .iter()
         .filter(|e| selection.axis.is_none_or(|a| e.axis == a.as_str()))
         .map(|e| e.episode_index)
         .collect();
+    for cap in &selection.caps {
+        let of = |i: &usize| ds.episodes[*i].sinkbench_task == cap.task;
+        let have = episodes.iter().filter(|i| of(i)).count();
+        if have < cap.episodes {
+            bail!(
+                "{}: {} episodes of `{}` asked for, {have} there\nhint: collect more with `sinkbench collect --task-episodes {}=N`",
+                root.display(),
+                cap.episodes,
+                cap.task,
+                cap.task
+            );
+        }
+        let mut seen = 0;
+        episodes.retain(|i| {
+            if !of(i) {
+                return true;
+            }
+            seen += 1;
+            seen <= cap.episodes
+        });
+    }
     if episodes.is_empty() {
         bail!(
             "{}: no episodes{}",

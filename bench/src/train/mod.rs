@@ -66,6 +66,10 @@ pub struct TrainOptions {
     /// recorded) shifts nothing.
     #[serde(default)]
     pub shift_px: usize,
+    /// At most so many human-video episodes of some tasks (the data-scaling study); empty
+    /// keeps them all.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub human_caps: Vec<data::EpisodeCap>,
 }
 
 /// How many frames of an episode's `done` tail training keeps by default.
@@ -90,6 +94,7 @@ impl TrainOptions {
             val_frames: 64,
             done_frames: Some(DONE_FRAMES),
             shift_px: 0,
+            human_caps: Vec::new(),
         }
     }
 }

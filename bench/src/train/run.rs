@@ -106,6 +106,7 @@ pub fn train(
     let robot_selection = Selection {
         axis: None,
         done_frames: opts.done_frames,
+        caps: Vec::new(),
     };
     let (kind, robot) = data::load(&opts.robot, spec.image, &robot_selection)?;
     if kind != DatasetKind::Robot {
@@ -120,6 +121,7 @@ pub fn train(
             let selection = Selection {
                 axis: opts.axis,
                 done_frames: opts.done_frames,
+                caps: opts.human_caps.clone(),
             };
             let (kind, frames) = data::load(path, spec.image, &selection)?;
             if kind != DatasetKind::Hand {
@@ -362,6 +364,9 @@ fn check(opts: &TrainOptions) -> Result<()> {
         bail!(
             "recipe {r} does not use human videos: drop --human (ecot-gt, rad and rad-a use them)"
         );
+    }
+    if !opts.human_caps.is_empty() && !r.uses_human() {
+        bail!("--human-episodes caps human videos, which recipe {r} does not use");
     }
     match (r, opts.axis) {
         (super::Recipe::RadA, None) => {
