@@ -672,3 +672,53 @@ fn a_capped_task_keeps_its_first_episodes_and_the_others_all() {
         .to_string();
     assert!(err.contains("--human-episodes"), "{err}");
 }
+
+#[test]
+fn phase_balancing_draws_each_subtask_phase_about_equally() {
+    let (robot, _) = datasets();
+    let (_, frames) = data::load(robot, 8, &Selection::default()).unwrap();
+    let phases: Vec<String> = frames.iter().map(|f| data::phase(&f.chain)).collect();
+    assert!(phases.iter().all(|p| !p.is_empty()));
+    assert!(phases.iter().any(|p| p == "reach") && phases.iter().any(|p| p == "lift"));
+    let kinds: std::collections::BTreeSet<&String> = phases.iter().collect();
+    // Power 0: every frame weighs 1.
+    let flat = data::phase_weights(&phases, 0.0);
+    assert_eq!(flat.last().copied(), Some(phases.len() as f64));
+    // Power 1: each phase weighs 1 in all.
+    let even = data::phase_weights(&phases, 1.0);
+    assert!((even.last().unwrap() - kinds.len() as f64).abs() < 1e-9);
+    // Draws follow the weights, from (seed, step) alone.
+    let mut drawn: std::collections::BTreeMap<&str, usize> = Default::default();
+    let n = 200;
+    for step in 0..n {
+        let (r, h) = data::draw_weighted(5, step, (16, &even), (0, 0));
+        assert_eq!(r, data::draw_weighted(5, step, (16, &even), (0, 0)).0);
+        assert!(h.is_empty());
+        for i in r {
+            *drawn.entry(phases[i].as_str()).or_default() += 1;
+        }
+    }
+    let share = 1.0 / kinds.len() as f64;
+    for k in &kinds {
+        let got = drawn.get(k.as_str()).copied().unwrap_or(0) as f64 / (16 * n) as f64;
+        assert!(
+            (got - share).abs() < 0.35 * share,
+            "{k}: {got:.3} against {share:.3}"
+        );
+    }
+    // A balanced run trains, deterministically; out-of-range powers are refused.
+    let mut o = tiny(Recipe::Ecot, 3);
+    o.phase_balance = 1.0;
+    let (a, b) = (scratch("phase-a"), scratch("phase-b"));
+    train(&o, &a, &Device::Cpu, false, None).unwrap();
+    train(&o, &b, &Device::Cpu, false, None).unwrap();
+    assert_eq!(
+        std::fs::read(a.join("model.safetensors")).unwrap(),
+        std::fs::read(b.join("model.safetensors")).unwrap()
+    );
+    o.phase_balance = 1.5;
+    let err = train(&o, &scratch("phase-c"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--phase-balance"), "{err}");
+}

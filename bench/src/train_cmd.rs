@@ -48,6 +48,10 @@ pub struct TrainArgs {
     /// study: `--human-episodes human_pick_up_tape=50`); the first N by episode index.
     #[arg(long, value_parser = parse_cap)]
     pub human_episodes: Vec<EpisodeCap>,
+    /// How evenly robot frames are drawn over their SUBTASK phases: 0 draws frames uniformly,
+    /// 1 each phase (reach, grasp, lift, ...) equally often.
+    #[arg(long, default_value_t = 0.0)]
+    pub phase_balance: f64,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -107,6 +111,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     };
     opts.done_frames = a.done_frames.0;
     opts.shift_px = a.shift_px;
+    opts.phase_balance = a.phase_balance;
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;

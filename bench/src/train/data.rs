@@ -194,3 +194,56 @@ pub fn draw(
         .collect();
     (r, h)
 }
+
+/// The phase of a frame, for balanced sampling: the first word of its chain's SUBTASK
+/// (`reach`, `grasp`, `lift`, `put`, `release`, `done`...), empty when it has none.
+pub fn phase(chain: &str) -> String {
+    sinkbench_policies::ecot::parse_chain(chain)
+        .reasoning
+        .subtask
+        .and_then(|s| s.split_whitespace().next().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// Cumulative sampling weights over frames of the given phases: each frame weighs
+/// `count(its phase)^-power`, so `power` 0 draws frames uniformly and 1 draws each phase
+/// equally often. In the robot set the approach (`reach`) is 18% of the frames and `lift`
+/// 35%; a model that follows that marginal says the toy is held before it is reached.
+pub fn phase_weights<S: AsRef<str>>(phases: &[S], power: f64) -> Vec<f64> {
+    let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
+    for p in phases {
+        *counts.entry(p.as_ref()).or_default() += 1;
+    }
+    let mut total = 0.0;
+    phases
+        .iter()
+        .map(|p| {
+            total += (counts[p.as_ref()] as f64).powf(-power);
+            total
+        })
+        .collect()
+}
+
+/// [`draw`] with the robot indices drawn by the cumulative weights `robot` (from
+/// [`phase_weights`]) instead of uniformly; the human ones as `draw` draws them.
+pub fn draw_weighted(
+    seed: u64,
+    step: usize,
+    (robot, cumulative): (usize, &[f64]),
+    (human, human_len): (usize, usize),
+) -> (Vec<usize>, Vec<usize>) {
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let total = cumulative.last().copied().unwrap_or(0.0);
+    let last = cumulative.len().saturating_sub(1);
+    let r = (0..robot)
+        .map(|_| {
+            let u = rng.random::<f64>() * total;
+            cumulative.partition_point(|&c| c <= u).min(last)
+        })
+        .collect();
+    let h = (0..human)
+        .map(|_| rng.random_range(0..human_len.max(1)))
+        .collect();
+    (r, h)
+}

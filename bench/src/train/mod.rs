@@ -70,6 +70,15 @@ pub struct TrainOptions {
     /// keeps them all.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub human_caps: Vec<data::EpisodeCap>,
+    /// How evenly the robot frames are drawn over their SUBTASK phases
+    /// ([`data::phase_weights`]): 0 (what runs made before this option recorded) draws frames
+    /// uniformly, 1 each phase equally often.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub phase_balance: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// How many frames of an episode's `done` tail training keeps by default.
@@ -95,6 +104,7 @@ impl TrainOptions {
             done_frames: Some(DONE_FRAMES),
             shift_px: 0,
             human_caps: Vec::new(),
+            phase_balance: 0.0,
         }
     }
 }

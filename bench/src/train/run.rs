@@ -215,17 +215,33 @@ pub fn train(
             &robot[i].image
         }
     };
+    let robot_weights = (opts.phase_balance > 0.0).then(|| {
+        let phases: Vec<String> = split_robot
+            .train
+            .iter()
+            .map(|(i, _)| data::phase(&robot[*i].chain))
+            .collect();
+        data::phase_weights(&phases, opts.phase_balance)
+    });
     let builder = SequenceBuilder::new(&seq_tokenizer)?;
     let action_tok = ActionTokenizer::new(vocab as u32);
     let stop = until.unwrap_or(opts.steps).min(opts.steps);
     for step in start..stop {
         let ts = Instant::now();
-        let (ri, hi) = data::draw(
-            opts.seed,
-            step,
-            (n_robot, split_robot.train.len()),
-            (n_human, split_human.train.len()),
-        );
+        let (ri, hi) = match &robot_weights {
+            Some(cum) => data::draw_weighted(
+                opts.seed,
+                step,
+                (n_robot, cum),
+                (n_human, split_human.train.len()),
+            ),
+            None => data::draw(
+                opts.seed,
+                step,
+                (n_robot, split_robot.train.len()),
+                (n_human, split_human.train.len()),
+            ),
+        };
         // (human?, index into that split's training frames), robot frames first.
         let picks: Vec<(bool, usize)> = ri
             .iter()
@@ -377,6 +393,9 @@ fn check(opts: &TrainOptions) -> Result<()> {
     }
     if opts.batch == 0 || opts.steps == 0 || opts.eval_every == 0 || opts.save_every == 0 {
         bail!("--batch, --steps, --eval-every and --save-every must be at least 1");
+    }
+    if !(0.0..=1.0).contains(&opts.phase_balance) {
+        bail!("--phase-balance must be in [0, 1] (0: frames uniformly, 1: phases uniformly)");
     }
     if !(0.0..1.0).contains(&opts.human_fraction) {
         bail!("--human-fraction must be in [0, 1)");
