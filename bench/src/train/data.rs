@@ -184,15 +184,20 @@ pub fn draw(
     (robot, robot_len): (usize, usize),
     (human, human_len): (usize, usize),
 ) -> (Vec<usize>, Vec<usize>) {
-    let mut rng =
-        ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let r = (0..robot)
-        .map(|_| rng.random_range(0..robot_len.max(1)))
-        .collect();
-    let h = (0..human)
-        .map(|_| rng.random_range(0..human_len.max(1)))
-        .collect();
+    let mut rng = step_rng(seed, step);
+    let r = uniform(&mut rng, robot, robot_len);
+    let h = uniform(&mut rng, human, human_len);
     (r, h)
+}
+
+/// The random stream of step `step`.
+fn step_rng(seed: u64, step: usize) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// `n` indices uniform in `0..len`, with replacement.
+fn uniform(rng: &mut ChaCha8Rng, n: usize, len: usize) -> Vec<usize> {
+    (0..n).map(|_| rng.random_range(0..len.max(1))).collect()
 }
 
 /// The phase of a frame, for balanced sampling: the first word of its chain's SUBTASK
@@ -232,8 +237,7 @@ pub fn draw_weighted(
     (robot, cumulative): (usize, &[f64]),
     (human, human_len): (usize, usize),
 ) -> (Vec<usize>, Vec<usize>) {
-    let mut rng =
-        ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng = step_rng(seed, step);
     let total = cumulative.last().copied().unwrap_or(0.0);
     let last = cumulative.len().saturating_sub(1);
     let r = (0..robot)
@@ -242,8 +246,6 @@ pub fn draw_weighted(
             cumulative.partition_point(|&c| c <= u).min(last)
         })
         .collect();
-    let h = (0..human)
-        .map(|_| rng.random_range(0..human_len.max(1)))
-        .collect();
+    let h = uniform(&mut rng, human, human_len);
     (r, h)
 }

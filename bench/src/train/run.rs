@@ -158,8 +158,6 @@ pub fn train(
         bail!("recipe {} needs human-hand training frames", opts.recipe);
     }
 
-    // For the shifted frames' sequences, built as their step draws them.
-    let seq_tokenizer = tokenizer.clone();
     let specs = param_specs(&config, &spec.vits());
     let params = Params::init(&specs, opts.seed, device)?;
     let weights = Weights::from_tensors(params.tensors(), device, DType::F32);
@@ -208,11 +206,11 @@ pub fn train(
         ProgressBar::hidden()
     };
     let t0 = Instant::now();
-    let image_of = |human_side: bool, i: usize| -> &[u8] {
+    let frame_of = |human_side: bool, i: usize| -> &RawFrame {
         if human_side {
-            &human[i].image
+            &human[i]
         } else {
-            &robot[i].image
+            &robot[i]
         }
     };
     let robot_weights = (opts.phase_balance > 0.0).then(|| {
@@ -223,7 +221,8 @@ pub fn train(
             .collect();
         data::phase_weights(&phases, opts.phase_balance)
     });
-    let builder = SequenceBuilder::new(&seq_tokenizer)?;
+    // For the shifted frames' sequences, built as their step draws them.
+    let builder = SequenceBuilder::new(model.tokenizer())?;
     let action_tok = ActionTokenizer::new(vocab as u32);
     let stop = until.unwrap_or(opts.steps).min(opts.steps);
     for step in start..stop {
@@ -263,11 +262,7 @@ pub fn train(
                 if s.is_zero() {
                     return Ok(None);
                 }
-                let frame = if p.0 {
-                    &human[pick(p).0]
-                } else {
-                    &robot[pick(p).0]
-                };
+                let frame = frame_of(p.0, pick(p).0);
                 let image = augment::shift_image(&frame.image, spec.image, s)?;
                 let chain = augment::shift_chain(&frame.chain, s.in_chain(spec.image))?;
                 let seq = frame_sequence(opts, &builder, &action_tok, frame, &chain, p.0)?;
@@ -282,7 +277,7 @@ pub fn train(
                 None => {
                     let (frame, seq) = pick(p);
                     Example {
-                        image: image_of(p.0, *frame),
+                        image: &frame_of(p.0, *frame).image,
                         seq,
                     }
                 }
