@@ -262,6 +262,89 @@ fn the_idle_tail_after_done_is_cut_and_nothing_before_it() {
 }
 
 #[test]
+fn the_action_weight_weighs_the_seven_action_tokens_alone() {
+    let tok = Tokenizer::from_file(trained().join("tokenizer.json")).unwrap();
+    let (robot, _) = datasets();
+    let (_, r) = data::load(robot, 8, &Selection::default()).unwrap();
+    let at = ActionTokenizer::new(tok.get_vocab_size(true) as u32);
+    let first_action = (tok.get_vocab_size(true) - 256) as u32;
+    let plain = SequenceBuilder::new(&tok).unwrap();
+    let heavy = SequenceBuilder::new(&tok).unwrap().with_action_weight(4.0);
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for f in [&r[3], &r[40]] {
+        let text = FrameText {
+            instruction: &f.instruction,
+            chain: &f.chain,
+            action: f.action.map(|a| data::action_ids(&at, &a)),
+        };
+        let (p, h) = (
+            plain.robot(Recipe::Ecot, &text).unwrap(),
+            heavy.robot(Recipe::Ecot, &text).unwrap(),
+        );
+        assert_eq!(p.ids, h.ids);
+        for (j, (&wp, &wh)) in p.weights.iter().zip(&h.weights).enumerate() {
+            if p.ids[j + 1] >= first_action {
+                assert_eq!((wp, wh), (1.0, 4.0), "action target {j}");
+            } else {
+                assert_eq!(wp, wh, "target {j} ({})", p.ids[j + 1]);
+            }
+        }
+        assert_eq!(h.weights.iter().filter(|&&w| w == 4.0).count(), 7);
+        a.push(p);
+        b.push(h);
+    }
+    // The loss is the weighted mean of the per-token losses: the actions count four times.
+    let l = a.iter().map(|s| s.ids.len()).max().unwrap() - 1;
+    let pad = |v: &[f32]| {
+        let mut v = v.to_vec();
+        v.resize(l, 0.0);
+        v
+    };
+    let targets: Vec<Vec<u32>> = a
+        .iter()
+        .map(|s| {
+            let mut t = s.ids[1..].to_vec();
+            t.resize(l, 2);
+            t
+        })
+        .collect();
+    let logits = Tensor::randn(
+        0f32,
+        1.0,
+        (2, l, tok.get_vocab_size(true) + 64),
+        &Device::Cpu,
+    )
+    .unwrap();
+    let wa: Vec<Vec<f32>> = a.iter().map(|s| pad(&s.weights)).collect();
+    let wb: Vec<Vec<f32>> = b.iter().map(|s| pad(&s.weights)).collect();
+    let (la, nll) = weighted_nll(&logits, &targets, &wa).unwrap();
+    let (lb, _) = weighted_nll(&logits, &targets, &wb).unwrap();
+    let nll = nll.to_vec2::<f32>().unwrap();
+    let mean = |w: &[Vec<f32>]| {
+        let (mut s, mut n) = (0f64, 0f64);
+        for (row, wr) in nll.iter().zip(w) {
+            for (&x, &wj) in row.iter().zip(wr) {
+                s += f64::from(x * wj);
+                n += f64::from(wj);
+            }
+        }
+        s / n
+    };
+    for (loss, w) in [(la, &wa), (lb, &wb)] {
+        let got = f64::from(loss.to_scalar::<f32>().unwrap());
+        assert!((got - mean(w)).abs() < 1e-4, "{got} against {}", mean(w));
+    }
+    assert_ne!(mean(&wa), mean(&wb));
+    // A weight that is not positive is refused.
+    let mut o = tiny(Recipe::Ecot, 2);
+    o.action_weight = 0.0;
+    let err = train(&o, &scratch("action-weight"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--action-weight"), "{err}");
+}
+
+#[test]
 fn each_recipe_supervises_what_the_paper_says() {
     let is_action = |tok: &Tokenizer, id: u32| id as usize >= tok.get_vocab_size(true) - 256;
     for recipe in [Recipe::Openvla, Recipe::Ecot, Recipe::EcotGt, Recipe::Rad] {

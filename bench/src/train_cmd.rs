@@ -52,6 +52,10 @@ pub struct TrainArgs {
     /// 1 each phase (reach, grasp, lift, ...) equally often.
     #[arg(long, default_value_t = 0.0)]
     pub phase_balance: f64,
+    /// Loss weight of a robot frame's seven action tokens, the chain's tokens weighing 1
+    /// (a chain of about a hundred tokens otherwise outweighs the action's seven).
+    #[arg(long, default_value_t = 1.0)]
+    pub action_weight: f64,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -112,6 +116,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.done_frames = a.done_frames.0;
     opts.shift_px = a.shift_px;
     opts.phase_balance = a.phase_balance;
+    opts.action_weight = a.action_weight;
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;

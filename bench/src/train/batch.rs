@@ -94,8 +94,9 @@ pub fn weighted_nll(
 }
 
 impl Forward {
-    /// The mean loss over the tokens `pick(target, position, weight)` selects among the
-    /// supervised ones; `None` when it selects none.
+    /// The loss summed over the tokens `pick(target, position)` selects among the supervised
+    /// ones, and their count, each counted once whatever its training weight (so validation
+    /// losses mean the same under any `--action-weight`); `None` when it selects none.
     pub fn mean_where(&self, pick: impl Fn(&[u32], usize) -> bool) -> Result<Option<(f64, f64)>> {
         let nll = self
             .nll
@@ -105,8 +106,8 @@ impl Forward {
         for ((row, w), t) in nll.iter().zip(&self.weights).zip(&self.targets) {
             for (j, (&l, &wj)) in row.iter().zip(w).enumerate() {
                 if wj > 0.0 && pick(t, j) {
-                    sum += f64::from(l) * f64::from(wj);
-                    n += f64::from(wj);
+                    sum += f64::from(l);
+                    n += 1.0;
                 }
             }
         }

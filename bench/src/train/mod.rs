@@ -75,10 +75,23 @@ pub struct TrainOptions {
     /// uniformly, 1 each phase equally often.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub phase_balance: f64,
+    /// The loss weight of a robot frame's seven action tokens, the chain's tokens weighing 1
+    /// ([`recipe::SequenceBuilder::with_action_weight`]); 1 is what runs made before this
+    /// option recorded.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub action_weight: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// How many frames of an episode's `done` tail training keeps by default.
@@ -105,6 +118,7 @@ impl TrainOptions {
             shift_px: 0,
             human_caps: Vec::new(),
             phase_balance: 0.0,
+            action_weight: 1.0,
         }
     }
 }

@@ -81,7 +81,8 @@ impl Recipe {
 pub struct Sequence {
     /// BOS, the prompt, the answer.
     pub ids: Vec<u32>,
-    /// Per id after BOS (`ids[1..]`): 1 where predicting it is supervised, 0 where not.
+    /// Per id after BOS (`ids[1..]`): its weight in the loss where predicting it is
+    /// supervised (1, or `--action-weight` for a robot frame's action tokens), 0 where not.
     pub weights: Vec<f32>,
 }
 
@@ -110,6 +111,7 @@ pub struct FrameText<'a> {
 pub struct SequenceBuilder<'a> {
     tokenizer: &'a Tokenizer,
     eos: u32,
+    action_weight: f32,
 }
 
 const GRIPPER_TAG: &str = " GRIPPER POSITION:";
@@ -120,7 +122,21 @@ impl<'a> SequenceBuilder<'a> {
         let eos = tokenizer
             .token_to_id("</s>")
             .ok_or_else(|| anyhow!("the tokenizer has no </s>"))?;
-        Ok(Self { tokenizer, eos })
+        Ok(Self {
+            tokenizer,
+            eos,
+            action_weight: 1.0,
+        })
+    }
+
+    /// The same builder with a robot frame's seven action tokens weighted `w` in the loss
+    /// (the other supervised tokens 1), so that a chain of a hundred tokens does not drown
+    /// the action's seven (`train --action-weight`).
+    pub fn with_action_weight(self, w: f32) -> Self {
+        Self {
+            action_weight: w,
+            ..self
+        }
     }
 
     fn ids(&self, text: &str, bos: bool) -> Result<Vec<u32>> {
@@ -148,10 +164,15 @@ impl<'a> SequenceBuilder<'a> {
         let mut ids = self.ids(&prompt, true)?;
         let prompt_len = ids.len();
         ids.extend(self.ids(&answer, false)?);
+        let actions = ids.len()..ids.len() + action.len();
         ids.extend(action);
         ids.push(self.eos);
         let weights = (1..ids.len())
-            .map(|i| if i >= prompt_len { 1.0 } else { 0.0 })
+            .map(|i| match i {
+                _ if actions.contains(&i) => self.action_weight,
+                _ if i >= prompt_len => 1.0,
+                _ => 0.0,
+            })
             .collect();
         Ok(Sequence { ids, weights })
     }

@@ -222,7 +222,8 @@ pub fn train(
         data::phase_weights(&phases, opts.phase_balance)
     });
     // For the shifted frames' sequences, built as their step draws them.
-    let builder = SequenceBuilder::new(model.tokenizer())?;
+    let builder =
+        SequenceBuilder::new(model.tokenizer())?.with_action_weight(opts.action_weight as f32);
     let action_tok = ActionTokenizer::new(vocab as u32);
     let stop = until.unwrap_or(opts.steps).min(opts.steps);
     for step in start..stop {
@@ -392,6 +393,11 @@ fn check(opts: &TrainOptions) -> Result<()> {
     if !(0.0..=1.0).contains(&opts.phase_balance) {
         bail!("--phase-balance must be in [0, 1] (0: frames uniformly, 1: phases uniformly)");
     }
+    if !(opts.action_weight.is_finite() && opts.action_weight > 0.0) {
+        bail!(
+            "--action-weight must be a positive number (1: the action tokens weigh as the chain's)"
+        );
+    }
     if !(0.0..1.0).contains(&opts.human_fraction) {
         bail!("--human-fraction must be in [0, 1)");
     }
@@ -462,7 +468,7 @@ fn sequences(
             val: Vec::new(),
         });
     }
-    let builder = SequenceBuilder::new(tok)?;
+    let builder = SequenceBuilder::new(tok)?.with_action_weight(opts.action_weight as f32);
     let action_tok = ActionTokenizer::new((tok.get_vocab_size(true)) as u32);
     let mut split = Split {
         train: Vec::new(),
