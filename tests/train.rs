@@ -262,6 +262,78 @@ fn the_idle_tail_after_done_is_cut_and_nothing_before_it() {
 }
 
 #[test]
+fn the_experts_waits_are_dropped_and_nothing_else() {
+    let still = |g: f32| Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, g]);
+    let moving = |g: f32| Some([0.0, 0.0, 0.04, 0.0, 0.0, 0.0, g]);
+    // Down open, close (a gripper change), wait twice, lift, done at rest.
+    let actions = [
+        moving(1.0),
+        still(0.0),
+        still(0.0),
+        still(0.0),
+        moving(0.0),
+        still(0.0),
+    ];
+    let subtasks = ["reach", "grasp", "grasp", "lift", "lift", "done"];
+    assert_eq!(
+        data::noops(&actions, &subtasks),
+        [false, false, true, true, false, false]
+    );
+    assert_eq!(
+        data::noops(&[None, None], &["reach", "reach"]),
+        [false, false]
+    );
+
+    // On collected episodes: what is left out is exactly their no-ops, and there are some.
+    let (robot, _) = datasets();
+    let keep2 = Selection {
+        done_frames: Some(2),
+        ..Selection::default()
+    };
+    let (_, all) = data::load(robot, 8, &keep2).unwrap();
+    let (_, kept) = data::load(
+        robot,
+        8,
+        &Selection {
+            drop_noops: true,
+            ..keep2
+        },
+    )
+    .unwrap();
+    let ds = sinkbench_bench::dataset::read::Dataset::open(robot).unwrap();
+    let mut dropped = 0;
+    let mut k = 0;
+    let mut a = 0;
+    for meta in &ds.episodes {
+        let ep = ds.episode(meta.episode_index).unwrap();
+        let acts: Vec<Option<[f32; 7]>> = ep.frames.iter().map(|f| f.action).collect();
+        let subs: Vec<&str> = ep.frames.iter().map(|f| f.subtask.as_str()).collect();
+        let noop = data::noops(&acts, &subs);
+        let n = all
+            .iter()
+            .filter(|f| f.episode == meta.episode_index)
+            .count();
+        for (i, &is_noop) in noop.iter().enumerate().take(n) {
+            if is_noop {
+                dropped += 1;
+                let (x, prev) = (acts[i].unwrap(), acts[i - 1].unwrap());
+                assert!(x[..6].iter().all(|v| v.abs() < data::NOOP_EPS) && x[6] == prev[6]);
+            } else {
+                assert_eq!(
+                    (&kept[k].chain, &kept[k].image),
+                    (&all[a + i].chain, &all[a + i].image)
+                );
+                k += 1;
+            }
+        }
+        a += n;
+    }
+    assert_eq!((k, a), (kept.len(), all.len()));
+    assert!(dropped > 0, "the expert waits for its fingers");
+    assert_eq!(all.len() - kept.len(), dropped);
+}
+
+#[test]
 fn the_action_weight_weighs_the_seven_action_tokens_alone() {
     let tok = Tokenizer::from_file(trained().join("tokenizer.json")).unwrap();
     let (robot, _) = datasets();

@@ -56,6 +56,11 @@ pub struct TrainArgs {
     /// (a chain of about a hundred tokens otherwise outweighs the action's seven).
     #[arg(long, default_value_t = 1.0)]
     pub action_weight: f64,
+    /// Leave out the robot frames whose action does nothing (no translation or rotation, the
+    /// gripper unchanged): the expert's waits for its fingers, which a one-image policy would
+    /// learn to repeat for ever.
+    #[arg(long)]
+    pub drop_noops: bool,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -117,6 +122,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.shift_px = a.shift_px;
     opts.phase_balance = a.phase_balance;
     opts.action_weight = a.action_weight;
+    opts.drop_noops = a.drop_noops;
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;

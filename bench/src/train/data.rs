@@ -47,6 +47,8 @@ pub struct Selection {
     pub done_frames: Option<usize>,
     /// At most so many episodes of some tasks (a data-scaling study).
     pub caps: Vec<EpisodeCap>,
+    /// Leave out the robot frames whose action does nothing ([`noops`]).
+    pub drop_noops: bool,
 }
 
 /// The first `episodes` episodes (by index) of the task `task`: how a data-scaling study
@@ -76,6 +78,31 @@ pub fn trim_done<S: AsRef<str>>(subtasks: &[S], keep: Option<usize>) -> usize {
         Some(first) => (first + keep).min(subtasks.len()),
         None => subtasks.len(),
     }
+}
+
+/// The largest translation (m) or rotation (rad) of an action that still does nothing.
+pub const NOOP_EPS: f32 = 1e-3;
+
+/// Which of an episode's frames (in order, with their actions and SUBTASKs) are no-ops: an
+/// action whose translation and rotation are all under [`NOOP_EPS`] and whose gripper command
+/// is the previous frame's. The scripted expert holds still for a few frames after it closes
+/// or opens the gripper, waiting for the fingers; those frames look like the ones before and
+/// after them, so a policy that sees one image learns to wait there for ever (the
+/// pipeline OpenVLA used for LIBERO drops them for the same reason). A frame without an
+/// action, the first frame, a gripper change and the `done` frames [`trim_done`] keeps are
+/// never no-ops.
+pub fn noops<S: AsRef<str>>(actions: &[Option<[f32; 7]>], subtasks: &[S]) -> Vec<bool> {
+    let mut out = vec![false; actions.len()];
+    for i in 1..actions.len() {
+        let (Some(a), Some(prev)) = (actions[i], actions[i - 1]) else {
+            continue;
+        };
+        let still = a[..6].iter().all(|x| x.abs() < NOOP_EPS);
+        let same_grip = (a[6] - prev[6]).abs() < 0.5;
+        let done = subtasks.get(i).is_some_and(|s| s.as_ref() == DONE_SUBTASK);
+        out[i] = still && same_grip && !done;
+    }
+    out
 }
 
 /// Reads the frames of the dataset at `root`, images resized to `side`.
@@ -129,10 +156,18 @@ pub fn load(
             let mut ep = ds.episode(index)?;
             let subtasks: Vec<&str> = ep.frames.iter().map(|f| f.subtask.as_str()).collect();
             let kept = trim_done(&subtasks, selection.done_frames);
+            let noop = if selection.drop_noops {
+                let actions: Vec<Option<[f32; 7]>> = ep.frames.iter().map(|f| f.action).collect();
+                noops(&actions, &subtasks)
+            } else {
+                Vec::new()
+            };
             ep.frames.truncate(kept);
             ep.frames
                 .into_iter()
-                .map(|f| {
+                .enumerate()
+                .filter(|(i, _)| !noop.get(*i).copied().unwrap_or(false))
+                .map(|(_, f)| {
                     let img = image::load_from_memory(&f.image_png)
                         .with_context(|| format!("episode {index}: a frame's PNG"))?
                         .to_rgb8();

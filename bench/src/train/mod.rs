@@ -80,6 +80,10 @@ pub struct TrainOptions {
     /// option recorded.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub action_weight: f64,
+    /// Leave out the robot frames whose action does nothing ([`data::noops`]); false is what
+    /// runs made before this option recorded.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub drop_noops: bool,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -119,6 +123,7 @@ impl TrainOptions {
             human_caps: Vec::new(),
             phase_balance: 0.0,
             action_weight: 1.0,
+            drop_noops: false,
         }
     }
 }

@@ -107,6 +107,7 @@ pub fn train(
         axis: None,
         done_frames: opts.done_frames,
         caps: Vec::new(),
+        drop_noops: opts.drop_noops,
     };
     let (kind, robot) = data::load(&opts.robot, spec.image, &robot_selection)?;
     if kind != DatasetKind::Robot {
@@ -122,6 +123,7 @@ pub fn train(
                 axis: opts.axis,
                 done_frames: opts.done_frames,
                 caps: opts.human_caps.clone(),
+                drop_noops: false,
             };
             let (kind, frames) = data::load(path, spec.image, &selection)?;
             if kind != DatasetKind::Hand {
