@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use candle_core::{DType, Device, Tensor, Var};
 use common::assets;
 use sinkbench_bench::collect::{collect, CollectOptions};
-use sinkbench_bench::train::batch::weighted_nll;
+use sinkbench_bench::train::batch::{pad, weighted_nll, Padded};
 use sinkbench_bench::train::curves;
 use sinkbench_bench::train::data::{self, Selection};
 use sinkbench_bench::train::params::Params;
@@ -367,19 +367,8 @@ fn the_action_weight_weighs_the_seven_action_tokens_alone() {
     }
     // The loss is the weighted mean of the per-token losses: the actions count four times.
     let l = a.iter().map(|s| s.ids.len()).max().unwrap() - 1;
-    let pad = |v: &[f32]| {
-        let mut v = v.to_vec();
-        v.resize(l, 0.0);
-        v
-    };
-    let targets: Vec<Vec<u32>> = a
-        .iter()
-        .map(|s| {
-            let mut t = s.ids[1..].to_vec();
-            t.resize(l, 2);
-            t
-        })
-        .collect();
+    let (pa, pb) = (pad(a.iter(), 2), pad(b.iter(), 2));
+    let (targets, wa, wb) = (pa.targets, pa.weights, pb.weights);
     let logits = Tensor::randn(
         0f32,
         1.0,
@@ -387,8 +376,6 @@ fn the_action_weight_weighs_the_seven_action_tokens_alone() {
         &Device::Cpu,
     )
     .unwrap();
-    let wa: Vec<Vec<f32>> = a.iter().map(|s| pad(&s.weights)).collect();
-    let wb: Vec<Vec<f32>> = b.iter().map(|s| pad(&s.weights)).collect();
     let (la, nll) = weighted_nll(&logits, &targets, &wa).unwrap();
     let (lb, _) = weighted_nll(&logits, &targets, &wb).unwrap();
     let nll = nll.to_vec2::<f32>().unwrap();
@@ -486,22 +473,9 @@ fn gradient_reaches_only_the_supervised_positions() {
         let human = &seqs[2..];
         let l = human.iter().map(|s| s.ids.len()).max().unwrap() - 1;
         let v = tok.get_vocab_size(true) + 64;
-        let targets: Vec<Vec<u32>> = human
-            .iter()
-            .map(|s| {
-                let mut t = s.ids[1..].to_vec();
-                t.resize(l, 2);
-                t
-            })
-            .collect();
-        let weights: Vec<Vec<f32>> = human
-            .iter()
-            .map(|s| {
-                let mut w = s.weights.clone();
-                w.resize(l, 0.0);
-                w
-            })
-            .collect();
+        let Padded {
+            targets, weights, ..
+        } = pad(human.iter(), 2);
         let logits =
             Var::from_tensor(&Tensor::randn(0f32, 1.0, (human.len(), l, v), &Device::Cpu).unwrap())
                 .unwrap();

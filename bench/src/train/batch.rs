@@ -44,20 +44,11 @@ pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Resu
             Tensor::cat(&each, 0)
         })
         .collect::<std::result::Result<Vec<_>, _>>()?;
-    let len = batch.iter().map(|e| e.seq.ids.len()).max().unwrap_or(0);
-    let pad = model.eos();
-    let mut ids = Vec::with_capacity(batch.len());
-    let mut targets = Vec::with_capacity(batch.len());
-    let mut weights = Vec::with_capacity(batch.len());
-    for e in batch {
-        let mut row = e.seq.ids.clone();
-        row.resize(len, pad);
-        targets.push(row[1..].to_vec());
-        let mut w = e.seq.weights.clone();
-        w.resize(len - 1, 0.0);
-        weights.push(w);
-        ids.push(row);
-    }
+    let Padded {
+        ids,
+        targets,
+        weights,
+    } = pad(batch.iter().map(|e| e.seq), model.eos());
     let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
     let logits = model.sequence_logits(&pixels, &rows)?;
     let (loss, nll) = weighted_nll(&logits, &targets, &weights)?;
@@ -67,6 +58,36 @@ pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Resu
         weights,
         targets,
     })
+}
+
+/// Sequences padded to one length.
+pub struct Padded {
+    /// The ids `[B][L]`, padded with the pad id.
+    pub ids: Vec<Vec<u32>>,
+    /// The ids each position predicts (`ids[1..]`) `[B][L-1]`.
+    pub targets: Vec<Vec<u32>>,
+    /// The targets' weights `[B][L-1]`, 0 on padding.
+    pub weights: Vec<Vec<f32>>,
+}
+
+/// Pads `seqs` with `pad_id` to the longest one's length.
+pub fn pad<'s>(seqs: impl Iterator<Item = &'s Sequence> + Clone, pad_id: u32) -> Padded {
+    let len = seqs.clone().map(|s| s.ids.len()).max().unwrap_or(1);
+    let mut out = Padded {
+        ids: Vec::new(),
+        targets: Vec::new(),
+        weights: Vec::new(),
+    };
+    for s in seqs {
+        let mut row = s.ids.clone();
+        row.resize(len, pad_id);
+        out.targets.push(row[1..].to_vec());
+        let mut w = s.weights.clone();
+        w.resize(len - 1, 0.0);
+        out.weights.push(w);
+        out.ids.push(row);
+    }
+    out
 }
 
 /// The loss of logits `[B, L-1, vocab]` against `targets` `[B][L-1]`: the mean negative
