@@ -142,6 +142,28 @@ fn unknown_policies_and_missing_checkpoints_are_clear_errors() {
     assert!(e.contains("--checkpoint"), "{e}");
 }
 
+#[test]
+fn a_report_on_a_folder_without_trials_is_refused_naming_it() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-no-trials-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sinkbench"))
+        .arg("report")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains(&*dir.to_string_lossy()) && err.contains("holds no trials"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("report.md").exists(),
+        "an empty report was written"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// x columns of the pixels of one colour, split into clusters where a gap of 20 px or more
 /// separates them; each cluster's pixel count.
 fn colour_clusters(img: &image::RgbImage, colour: [u8; 3]) -> Vec<(u32, usize)> {

@@ -343,6 +343,12 @@ pub fn report(args: &ReportArgs) -> Result<()> {
     let mut runs = Vec::new();
     for r in &args.runs {
         let rows = read_rows(&r.join("trials.csv"))?;
+        if rows.is_empty() {
+            bail!(
+                "{} holds no trials (no trials.csv, or an empty one)\nhint: name the folder `sinkbench eval --out` wrote",
+                r.display()
+            );
+        }
         let label = r
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
