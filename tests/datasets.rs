@@ -24,6 +24,7 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
         seed: 1000,
         track_noise_px: 1.5,
         track_noise_m: 0.002,
+        grip_rise: 0.0,
         task_episodes: Default::default(),
     }
 }

@@ -53,6 +53,7 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
                 seed,
                 track_noise_px: 1.5,
                 track_noise_m: 0.002,
+                grip_rise: 0.0,
                 task_episodes: Default::default(),
             };
             let out = dir.join(name);

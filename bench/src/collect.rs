@@ -77,6 +77,15 @@ pub struct CollectOptions {
     /// before it existed still resume.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub task_episodes: BTreeMap<String, u32>,
+    /// The robot expert's rise per step while it closes or opens the gripper (m;
+    /// `MotionParams::grip_rise`); absent from collect.json when 0, so earlier collections
+    /// still resume.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub grip_rise: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl CollectOptions {
@@ -280,7 +289,7 @@ pub fn collect(
             todo.par_iter()
                 .map(|&(t, k)| -> Result<LedgerLine> {
                     let task = &tasks[t];
-                    let mut policy = ExpertPolicy::default();
+                    let mut policy = ExpertPolicy::with_grip_rise(opts.grip_rise);
                     let line = match run_trial(task, assets, &config, opts.seed, k, &mut policy) {
                         Ok(o) => {
                             let kept = o.score.success && !o.termination.is_failure();

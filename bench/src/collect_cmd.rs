@@ -41,6 +41,10 @@ pub struct CollectArgs {
     /// Tracking noise on the 3-D hand positions MOVE is labelled from (standard deviation, m).
     #[arg(long, default_value_t = 0.0)]
     pub track_noise_m: f64,
+    /// The robot expert rises this far each step while it closes or opens the gripper, instead
+    /// of standing still (m; at most 0.01).
+    #[arg(long, default_value_t = 0.0)]
+    pub grip_rise: f64,
     /// Stop after this many trials (rerun the same command to resume); the dataset is written
     /// when every task is done.
     #[arg(long)]
@@ -61,6 +65,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         "--track-noise-m must be a non-negative number"
     );
     let assets = SimAssets::load_default().context("loading assets")?;
+    sinkbench_bench::policy_spec::check_grip_rise(args.grip_rise)?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
         tasks: args.tasks.clone(),
@@ -71,6 +76,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         track_noise_px: args.track_noise_px,
         track_noise_m: args.track_noise_m,
         task_episodes: args.task_episodes.iter().cloned().collect(),
+        grip_rise: args.grip_rise,
     };
     let t0 = std::time::Instant::now();
     let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;

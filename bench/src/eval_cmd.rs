@@ -53,6 +53,10 @@ pub struct EvalArgs {
     /// With --batch: milliseconds a step waits for other trials' steps (default 20).
     #[arg(long)]
     pub batch_wait_ms: Option<u64>,
+    /// The scripted expert rises this far each step while it closes or opens the gripper,
+    /// instead of standing still (m; at most 0.01): the expert `collect --grip-rise` records.
+    #[arg(long, default_value_t = 0.0)]
+    pub grip_rise: f64,
     /// openpi servers: actions played from each returned chunk before asking again (default:
     /// the whole chunk).
     #[arg(long)]
@@ -165,6 +169,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         replan_every: args.replan_every,
         batch: args.batch,
         batch_wait: args.batch_wait_ms.map(std::time::Duration::from_millis),
+        grip_rise: args.grip_rise,
     };
     let spec = PolicySpec::with_model(
         &args.policy,

@@ -311,6 +311,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 seed,
                 track_noise_px: 2.0,
                 track_noise_m: 0.003,
+                grip_rise: 0.0,
                 task_episodes,
             };
             let s = collect(&c, assets, opts.jobs, None, dir)?;

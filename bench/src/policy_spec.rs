@@ -28,6 +28,20 @@ pub struct ModelSettings {
     pub batch: usize,
     /// How long a step waits for other trials' steps to batch with (None: the default, 20 ms).
     pub batch_wait: Option<std::time::Duration>,
+    /// The scripted expert's rise per step while it closes or opens the gripper (m; 0: it
+    /// stands still, as the suites' scores were measured).
+    pub grip_rise: f64,
+}
+
+/// The largest `--grip-rise` (m a step): 1 cm, a quarter of the expert's lift speed.
+pub const MAX_GRIP_RISE: f64 = 0.01;
+
+/// Checks a `--grip-rise` value.
+pub fn check_grip_rise(metres: f64) -> Result<()> {
+    if !(0.0..=MAX_GRIP_RISE).contains(&metres) {
+        bail!("--grip-rise {metres}: must be between 0 and {MAX_GRIP_RISE} m a step\nhint: 0.002 rises 8 mm over the 4 steps of a close");
+    }
+    Ok(())
 }
 
 /// The candle device a `--device` value names.
@@ -106,7 +120,8 @@ impl std::str::FromStr for PolicyKind {
 /// What a policy needs loaded once for all its trials.
 #[derive(Clone)]
 enum Loaded {
-    Scripted,
+    /// With its grip rise.
+    Scripted(f64),
     Zero,
     Random,
     Replay(Arc<ReplayPolicy>),
@@ -150,7 +165,10 @@ impl PolicySpec {
         model: &ModelSettings,
     ) -> Result<Self> {
         let loaded = match name.parse::<PolicyKind>()? {
-            PolicyKind::Scripted => Loaded::Scripted,
+            PolicyKind::Scripted => {
+                check_grip_rise(model.grip_rise)?;
+                Loaded::Scripted(model.grip_rise)
+            }
             PolicyKind::Zero => Loaded::Zero,
             PolicyKind::Random => Loaded::Random,
             PolicyKind::Replay => {
@@ -227,7 +245,7 @@ impl PolicySpec {
     /// A fresh instance for one trial.
     pub fn build(&self) -> Box<dyn Policy> {
         match &self.loaded {
-            Loaded::Scripted => Box::new(ExpertPolicy::default()),
+            Loaded::Scripted(rise) => Box::new(ExpertPolicy::with_grip_rise(*rise)),
             Loaded::Zero => Box::new(ZeroPolicy),
             Loaded::Random => Box::new(RandomPolicy::default()),
             Loaded::Replay(r) => Box::new(r.as_ref().clone()),

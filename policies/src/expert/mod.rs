@@ -41,9 +41,20 @@ pub struct ExpertPolicy {
     last_gripper: Option<f64>,
     gripper_from: f64,
     gripper_steps: u32,
+    /// [`motion::MotionParams::grip_rise`].
+    grip_rise: f64,
 }
 
 impl ExpertPolicy {
+    /// The expert that rises `metres` a step while it closes or opens the gripper, instead of
+    /// standing still ([`motion::MotionParams::grip_rise`]).
+    pub fn with_grip_rise(metres: f64) -> Self {
+        ExpertPolicy {
+            grip_rise: metres,
+            ..Default::default()
+        }
+    }
+
     /// The motion stage of the current move, for tests and logs.
     pub fn stage(&self) -> Option<motion::Stage> {
         self.current.as_ref().map(|c| c.stage())
@@ -95,6 +106,7 @@ impl ExpertPolicy {
                 }
                 let params = motion::MotionParams {
                     finger_reach: plan.finger_reach,
+                    grip_rise: self.grip_rise,
                     ..Default::default()
                 };
                 self.current = Some(PickPlace::with_params(
@@ -234,7 +246,8 @@ impl Policy for ExpertPolicy {
     fn id(&self) -> PolicyId {
         PolicyId {
             name: "scripted".into(),
-            checkpoint: None,
+            // The standard expert has no configuration to name; a variant says how it differs.
+            checkpoint: (self.grip_rise != 0.0).then(|| format!("grip-rise {} m", self.grip_rise)),
         }
     }
 
@@ -255,6 +268,7 @@ impl Policy for ExpertPolicy {
             plan: Some(plan),
             instruction: ep.instruction.clone(),
             control_hz: ep.control_hz,
+            grip_rise: self.grip_rise,
             ..Default::default()
         };
         Ok(())

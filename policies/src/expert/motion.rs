@@ -63,6 +63,11 @@ pub struct MotionParams {
     pub rolled_cos: f64,
     /// Control steps given to closing or opening the gripper (0.8 s at 5 Hz).
     pub gripper_steps: usize,
+    /// Rise of the end effector per step while the gripper closes or opens (m; 0: it stands
+    /// still). A demonstrator that stands still there shows one image (the arm at the grasp)
+    /// with two actions, the close and, the fingers shut, the lift: a policy that sees one
+    /// image cannot tell them apart and may repeat the close for ever.
+    pub grip_rise: f64,
     /// End-effector motion per step under which the arm counts as stopped (m).
     pub stall_motion: f64,
     /// Horizontal distance to a waypoint within which a stopped arm counts as there (m).
@@ -135,6 +140,7 @@ impl Default for MotionParams {
             reach_angle: 0.03,
             rolled_cos: 0.866,
             gripper_steps: 4,
+            grip_rise: 0.0,
             stall_motion: 0.001,
             stall_xy: 0.006,
             stall_xy_grasp: 0.002,
@@ -365,7 +371,7 @@ impl PickPlace {
                     self.advance();
                     return Ok(None);
                 }
-                Ok(Some([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gripper]))
+                Ok(Some([0.0, 0.0, self.p.grip_rise, 0.0, 0.0, 0.0, gripper]))
             }
             Stage::Hold => {
                 if self.steps_in_stage > self.hold_steps {
