@@ -77,7 +77,7 @@ pub struct CollectOptions {
     /// before it existed still resume.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub task_episodes: BTreeMap<String, u32>,
-    /// The robot expert's rise per step while it closes or opens the gripper (m;
+    /// The expert's rise per step while it closes or opens the gripper (m;
     /// `MotionParams::grip_rise`); absent from collect.json when 0, so earlier collections
     /// still resume.
     #[serde(default, skip_serializing_if = "is_zero")]

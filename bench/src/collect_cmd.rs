@@ -41,7 +41,7 @@ pub struct CollectArgs {
     /// Tracking noise on the 3-D hand positions MOVE is labelled from (standard deviation, m).
     #[arg(long, default_value_t = 0.0)]
     pub track_noise_m: f64,
-    /// The robot expert rises this far each step while it closes or opens the gripper, instead
+    /// The expert rises this far each step while it closes or opens the gripper, instead
     /// of standing still (m; at most 0.01).
     #[arg(long, default_value_t = 0.0)]
     pub grip_rise: f64,
