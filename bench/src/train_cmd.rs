@@ -61,6 +61,12 @@ pub struct TrainArgs {
     /// learn to repeat for ever.
     #[arg(long)]
     pub drop_noops: bool,
+
+    /// Write each frame's gripper opening into its prompt, and have evaluation do the same
+    /// from the arm's state (an in-tree variant: neither OpenVLA nor ECoT has it), so that the
+    /// model can tell shut fingers from open ones.
+    #[arg(long)]
+    pub gripper_in_prompt: bool,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -123,6 +129,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.phase_balance = a.phase_balance;
     opts.action_weight = a.action_weight;
     opts.drop_noops = a.drop_noops;
+    opts.gripper_in_prompt = a.gripper_in_prompt;
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;

@@ -33,6 +33,9 @@ pub struct RawFrame {
     pub chain: String,
     /// The Bridge action (robot frames).
     pub action: Option<[f32; 7]>,
+    /// The gripper's (or the hand's) opening, 1 open, 0 closed: what `--gripper-in-prompt`
+    /// writes into the prompt.
+    pub opening: f32,
     /// The episode's index in its dataset.
     pub episode: usize,
 }
@@ -178,6 +181,7 @@ pub fn load(
                         instruction: f.instruction,
                         chain: f.reasoning,
                         action: f.action,
+                        opening: f.state[6],
                         episode: index,
                     })
                 })

@@ -84,6 +84,12 @@ pub struct TrainOptions {
     /// runs made before this option recorded.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub drop_noops: bool,
+    /// Write each frame's gripper opening into its prompt
+    /// ([`sinkbench_policies::ecot::prompt::gripper_note`]), and mark the checkpoint so that
+    /// evaluation does the same from the arm's proprioception: an in-tree variant, neither
+    /// OpenVLA nor ECoT has it. False is what runs made before this option recorded.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub gripper_in_prompt: bool,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -124,6 +130,7 @@ impl TrainOptions {
             phase_balance: 0.0,
             action_weight: 1.0,
             drop_noops: false,
+            gripper_in_prompt: false,
         }
     }
 }

@@ -16,7 +16,7 @@
 use std::fmt;
 
 use anyhow::{anyhow, bail, Result};
-use sinkbench_policies::ecot::prompt::{ecot_prompt, openvla_prompt};
+use sinkbench_policies::ecot::prompt::{ecot_prompt_with, openvla_prompt_with};
 use tokenizers::Tokenizer;
 
 /// A training recipe.
@@ -105,6 +105,8 @@ pub struct FrameText<'a> {
     pub chain: &'a str,
     /// The action's seven token ids (robot frames only).
     pub action: Option<[u32; 7]>,
+    /// The gripper's opening, written into the prompt when given (`--gripper-in-prompt`).
+    pub opening: Option<f64>,
 }
 
 /// Builds the sequences of one recipe with one tokenizer.
@@ -155,11 +157,14 @@ impl<'a> SequenceBuilder<'a> {
             .ok_or_else(|| anyhow!("a robot frame without an action"))?;
         let (prompt, answer) = if recipe.reasons() {
             (
-                ecot_prompt(frame.instruction),
+                ecot_prompt_with(frame.instruction, frame.opening),
                 format!("{} ACTION:", chain_body(frame.chain)?),
             )
         } else {
-            (openvla_prompt(frame.instruction), String::new())
+            (
+                openvla_prompt_with(frame.instruction, frame.opening),
+                String::new(),
+            )
         };
         let mut ids = self.ids(&prompt, true)?;
         let prompt_len = ids.len();
@@ -183,7 +188,7 @@ impl<'a> SequenceBuilder<'a> {
             bail!("recipe {recipe} does not train on human videos");
         }
         let body = chain_body(frame.chain)?;
-        let mut ids = self.ids(&ecot_prompt(frame.instruction), true)?;
+        let mut ids = self.ids(&ecot_prompt_with(frame.instruction, frame.opening), true)?;
         let prompt_len = ids.len();
         let supervised: Box<dyn Fn(usize) -> bool> = match recipe {
             Recipe::EcotGt => {

@@ -16,7 +16,7 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context, Result};
 use candle_core::{DType, Device};
 use indicatif::{ProgressBar, ProgressStyle};
-use sinkbench_policies::ecot::prompt::{ecot_prompt, openvla_prompt};
+use sinkbench_policies::ecot::prompt::{ecot_prompt, gripper_note, openvla_prompt};
 use sinkbench_policies::openvla::ActionTokenizer;
 use sinkbench_policies::prismatic::init::param_specs;
 use sinkbench_policies::prismatic::weights::Weights;
@@ -137,12 +137,15 @@ pub fn train(
         _ => Vec::new(),
     };
 
-    let tokenizer = build_tokenizer(&robot, &human)?;
+    let tokenizer = build_tokenizer(&robot, &human, opts.gripper_in_prompt)?;
     let tok_text = tokenizer
         .to_string(false)
         .map_err(|e| anyhow!("serializing the tokenizer: {e}"))?;
     let vocab = tokenizer.get_vocab_size(true);
-    let config_json = spec.config_json(vocab);
+    let mut config_json = spec.config_json(vocab);
+    if opts.gripper_in_prompt {
+        config_json["sinkbench_gripper_in_prompt"] = true.into();
+    }
     write_if_changed(&out.join("tokenizer.json"), &tok_text, "tokenizer.json")?;
     write_if_changed(
         &out.join("config.json"),
@@ -429,8 +432,13 @@ fn differences(a: &TrainOptions, b: &TrainOptions) -> String {
 
 /// The tokenizer of these frames: both prompts of every instruction, and every chain (and,
 /// from [`VocabBuilder::build`], every pixel coordinate, so shifted chains tokenize too).
-fn build_tokenizer(robot: &[RawFrame], human: &[RawFrame]) -> Result<Tokenizer> {
+fn build_tokenizer(robot: &[RawFrame], human: &[RawFrame], gripper: bool) -> Result<Tokenizer> {
     let mut b = VocabBuilder::default();
+    if gripper {
+        for tenths in 0..=10 {
+            b.add(&gripper_note(tenths as f64 / 10.0))?;
+        }
+    }
     let mut seen = std::collections::BTreeSet::new();
     for f in robot.iter().chain(human) {
         if seen.insert(f.instruction.as_str()) {
@@ -502,6 +510,7 @@ fn frame_sequence(
         instruction: &frame.instruction,
         chain,
         action: frame.action.map(|a| data::action_ids(action_tok, &a)),
+        opening: opts.gripper_in_prompt.then_some(frame.opening as f64),
     };
     if human {
         builder.human(opts.recipe, &text)

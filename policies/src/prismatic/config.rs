@@ -146,6 +146,10 @@ pub struct VlaConfig {
     /// name (the tiny test fixtures): the attention head count of each backbone.
     #[serde(default)]
     pub sinkbench_timm_num_heads: Option<Vec<usize>>,
+    /// sinkbench's extension for in-tree models trained with `--gripper-in-prompt`: the
+    /// prompt tells the gripper's opening ([`crate::ecot::prompt::gripper_note`]).
+    #[serde(default)]
+    pub sinkbench_gripper_in_prompt: bool,
 }
 
 impl VlaConfig {

@@ -56,9 +56,15 @@ impl Preset {
 
     /// The prompt for an instruction.
     pub fn prompt(self, instruction: &str) -> String {
+        self.prompt_with(instruction, None)
+    }
+
+    /// The prompt for an instruction, telling the gripper's opening when given (in-tree models
+    /// trained with `--gripper-in-prompt`).
+    pub fn prompt_with(self, instruction: &str, opening: Option<f64>) -> String {
         match self {
-            Preset::OpenVla => prompt::openvla_prompt(instruction),
-            _ => prompt::ecot_prompt(instruction),
+            Preset::OpenVla => prompt::openvla_prompt_with(instruction, opening),
+            _ => prompt::ecot_prompt_with(instruction, opening),
         }
     }
 
@@ -161,10 +167,17 @@ impl VlaPolicy {
         self
     }
 
-    fn prompt(&self) -> String {
+    /// The prompt of a step: the template's or the preset's, with the gripper's opening from
+    /// `obs` when the checkpoint was trained with it (`sinkbench_gripper_in_prompt`).
+    pub fn prompt(&self, obs: &Observation) -> String {
+        let opening = self
+            .model
+            .config
+            .sinkbench_gripper_in_prompt
+            .then_some(obs.proprio.gripper);
         match &self.options.prompt_template {
             Some(t) => t.replace("{instruction}", &self.instruction),
-            None => self.preset.prompt(&self.instruction),
+            None => self.preset.prompt_with(&self.instruction, opening),
         }
     }
 
@@ -235,7 +248,7 @@ impl Policy for VlaPolicy {
         };
         let ids = self
             .model
-            .prompt_ids(&format!("{}{primed}", self.prompt()))
+            .prompt_ids(&format!("{}{primed}", self.prompt(obs)))
             .map_err(model_err)?;
         let budget = self
             .options
