@@ -967,4 +967,36 @@ fn the_gripper_in_prompt_goes_from_the_frames_to_the_checkpoint_and_back_at_eval
         policy(trained()).prompt(&obs(0.58)),
         ecot_prompt(&f.instruction)
     );
+
+    // `sinkbench vla` tells such a checkpoint the opening it is given, and refuses a bad one.
+    let png = out.join("frame.png");
+    image::RgbImage::from_raw(8, 8, vec![90; 8 * 8 * 3])
+        .unwrap()
+        .save(&png)
+        .unwrap();
+    let vla = |gripper: &str| {
+        Command::new(env!("CARGO_BIN_EXE_sinkbench"))
+            .args(["vla", "--checkpoint"])
+            .arg(&out)
+            .arg("--image")
+            .arg(&png)
+            .args(["--instruction", &f.instruction, "--max-new-tokens", "8"])
+            .args(["--gripper", gripper])
+            .output()
+            .unwrap()
+    };
+    let ran = vla("0.2");
+    let stdout = String::from_utf8_lossy(&ran.stdout);
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    assert!(
+        stdout.contains("The gripper opening is 2 of 10."),
+        "{stdout}"
+    );
+    let bad = vla("1.5");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--gripper 1.5"));
 }

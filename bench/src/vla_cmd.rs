@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use sinkbench_bench::policy_spec::model_device;
 use sinkbench_policies::prismatic::{checkpoint_hash, Preset, PrismaticVla, VlaOptions, VlaPolicy};
@@ -35,6 +35,10 @@ pub struct VlaArgs {
     /// Generation budget (default: the preset's).
     #[arg(long)]
     pub max_new_tokens: Option<usize>,
+    /// The gripper's opening (1 open, 0 closed), for checkpoints trained with
+    /// `--gripper-in-prompt`: what their prompt tells them.
+    #[arg(long, default_value_t = 1.0)]
+    pub gripper: f64,
 }
 
 /// Runs `sinkbench vla`.
@@ -45,6 +49,12 @@ pub fn run(args: &VlaArgs) -> Result<()> {
             args.preset
         )
     })?;
+    if !(0.0..=1.0).contains(&args.gripper) {
+        bail!(
+            "--gripper {}: must be between 0 (closed) and 1 (open)",
+            args.gripper
+        );
+    }
     let device = model_device(&args.device)?;
     let t0 = Instant::now();
     let model = Arc::new(PrismaticVla::load(&args.checkpoint, &device)?);
@@ -75,7 +85,9 @@ pub fn run(args: &VlaArgs) -> Result<()> {
         height,
         rgb: img.into_raw(),
     };
-    let obs = Observation::from_camera(0, &args.instruction, image);
+    let mut obs = Observation::from_camera(0, &args.instruction, image);
+    obs.proprio.gripper = args.gripper;
+    let prompt = policy.prompt(&obs);
     let t1 = Instant::now();
     let step = policy.act(&obs)?;
     let step_s = t1.elapsed().as_secs_f64();
@@ -84,6 +96,7 @@ pub fn run(args: &VlaArgs) -> Result<()> {
         args.checkpoint.display()
     );
     println!("preset:     {}", preset.name());
+    println!("prompt:     {prompt}");
     println!("text:       {}", step.raw_text.as_deref().unwrap_or(""));
     if let Some(r) = &step.reasoning {
         println!("move:       {}", r.movement.as_deref().unwrap_or("-"));
