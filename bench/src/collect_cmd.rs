@@ -64,8 +64,8 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         args.track_noise_m.is_finite() && args.track_noise_m >= 0.0,
         "--track-noise-m must be a non-negative number"
     );
-    let assets = SimAssets::load_default().context("loading assets")?;
     sinkbench_bench::policy_spec::check_grip_rise(args.grip_rise)?;
+    let assets = SimAssets::load_default().context("loading assets")?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
         tasks: args.tasks.clone(),

@@ -18,6 +18,7 @@ use candle_core::{DType, Device};
 use indicatif::{ProgressBar, ProgressStyle};
 use sinkbench_policies::ecot::prompt::{ecot_prompt, gripper_note, openvla_prompt};
 use sinkbench_policies::openvla::ActionTokenizer;
+use sinkbench_policies::prismatic::config::VlaConfig;
 use sinkbench_policies::prismatic::init::param_specs;
 use sinkbench_policies::prismatic::weights::Weights;
 use sinkbench_policies::prismatic::{Kernels, PrismaticVla};
@@ -152,7 +153,9 @@ pub fn train(
         &serde_json::to_string_pretty(&config_json)?,
         "config.json",
     )?;
-    let config = spec.config(vocab)?;
+    // The model trains under the config.json it saves, gripper key and all.
+    let config: VlaConfig =
+        serde_json::from_value(config_json).context("the checkpoint's config.json")?;
 
     let split_robot = sequences(opts, &tokenizer, &robot, false)?;
     let split_human = sequences(opts, &tokenizer, &human, true)?;
