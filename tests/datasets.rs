@@ -25,6 +25,7 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
         track_noise_px: 1.5,
         track_noise_m: 0.002,
         grip_rise: 0.0,
+        action_noise: 0.0,
         task_episodes: Default::default(),
     }
 }
@@ -218,4 +219,59 @@ fn a_task_given_its_own_count_gets_that_many_episodes() {
     );
     let _ = std::fs::remove_dir_all(&d);
     let _ = std::fs::remove_dir_all(&plain);
+}
+
+#[test]
+fn action_noise_is_executed_and_the_labels_stay_the_experts() {
+    let mut opts = options(EmbodimentKind::Robot, &["train_pick_up_carrot"]);
+    opts.episodes_per_task = 1;
+    // No tracking noise: the recorded states are the arm's own.
+    opts.track_noise_m = 0.0;
+    opts.track_noise_px = 0.0;
+    let clean_dir = out("noise-clean");
+    collect(&opts, assets(), 2, None, &clean_dir).unwrap();
+    opts.action_noise = 0.004;
+    let noisy_dir = out("noise-noisy");
+    let s = collect(&opts, assets(), 2, None, &noisy_dir).unwrap();
+    assert!(
+        s.complete && s.episodes == 1,
+        "the expert corrects the noise: {s:?}"
+    );
+    let text = |d: &Path| std::fs::read_to_string(d.join("collect.json")).unwrap();
+    assert!(!text(&clean_dir).contains("action_noise"));
+    assert!(text(&noisy_dir).contains("\"action_noise\": 0.004"));
+
+    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
+    let (clean, noisy) = (first(&clean_dir), first(&noisy_dir));
+    // The close: the label is the expert's, the gripper shut and no translation, exactly.
+    let closes = |frames: &[sinkbench_bench::dataset::FrameRow]| -> Vec<usize> {
+        (0..frames.len() - 1)
+            .filter(|&k| {
+                let a = frames[k].action.unwrap();
+                a[6] == 0.0 && a[..3] == [0.0; 3]
+            })
+            .collect()
+    };
+    let (cc, nc) = (closes(&clean.frames), closes(&noisy.frames));
+    assert!(!cc.is_empty() && !nc.is_empty(), "{cc:?} {nc:?}");
+    // What the arm did over those frames: still for the clean expert, moved by the noise.
+    let mean_motion = |frames: &[sinkbench_bench::dataset::FrameRow], at: &[usize]| {
+        at.iter()
+            .map(|&k| {
+                let (a, b) = (frames[k].state, frames[k + 1].state);
+                ((0..3).map(|i| (b[i] - a[i]).powi(2)).sum::<f32>()).sqrt() as f64
+            })
+            .sum::<f64>()
+            / at.len() as f64
+    };
+    let (mc, mn) = (
+        mean_motion(&clean.frames, &cc),
+        mean_motion(&noisy.frames, &nc),
+    );
+    assert!(
+        mn > 0.002 && mn > 3.0 * mc,
+        "motion at the close: clean {mc} m, noisy {mn} m"
+    );
+    let _ = std::fs::remove_dir_all(&clean_dir);
+    let _ = std::fs::remove_dir_all(&noisy_dir);
 }

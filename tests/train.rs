@@ -54,6 +54,7 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
                 track_noise_px: 1.5,
                 track_noise_m: 0.002,
                 grip_rise: 0.0,
+                action_noise: 0.0,
                 task_episodes: Default::default(),
             };
             let out = dir.join(name);
@@ -999,4 +1000,52 @@ fn the_gripper_in_prompt_goes_from_the_frames_to_the_checkpoint_and_back_at_eval
     let bad = vla("1.5");
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--gripper 1.5"));
+}
+
+#[test]
+fn a_run_started_from_a_checkpoint_starts_where_that_one_ended() {
+    let base = trained();
+    let rows = |d: &Path| curves::read(&d.join("train/loss.csv"), usize::MAX).unwrap();
+    let base_rows = rows(base);
+    let base_end: f64 = base_rows[55..].iter().map(|r| r.loss).sum::<f64>() / 5.0;
+    let mut o = tiny(Recipe::Rad, 3);
+    o.init = Some(base.clone());
+    let out = scratch("init");
+    train(&o, &out, &Device::Cpu, false, None).expect("fine-tunes");
+    let first = rows(&out)[0].loss;
+    // A fresh start is near uniform over the vocabulary (above 5); this one is near the end of
+    // the run it started from.
+    assert!(
+        first < base_rows[0].loss - 1.5 && first < base_end + 1.0,
+        "first loss {first}: the base run went {} -> {base_end}",
+        base_rows[0].loss
+    );
+    let text = std::fs::read_to_string(out.join("train/options.json")).unwrap();
+    assert!(text.contains("\"init\""), "{text}");
+
+    // A checkpoint of another config, or no checkpoint, is refused, naming what differs.
+    let mut other = o.clone();
+    other.gripper_in_prompt = true;
+    let e = format!(
+        "{:#}",
+        train(&other, &scratch("init-other"), &Device::Cpu, false, None).unwrap_err()
+    );
+    assert!(
+        e.contains("config.json differs") && e.contains("hint"),
+        "{e}"
+    );
+    let mut missing = o.clone();
+    missing.init = Some(scratch("init-nothing"));
+    let e = format!(
+        "{:#}",
+        train(
+            &missing,
+            &scratch("init-missing"),
+            &Device::Cpu,
+            false,
+            None
+        )
+        .unwrap_err()
+    );
+    assert!(e.contains("no model.safetensors"), "{e}");
 }

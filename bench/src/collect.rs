@@ -25,7 +25,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::{Isometry3, Translation3};
 use rand::SeedableRng;
-use rand_distr_free::gaussian;
+pub(crate) use rand_distr_free::gaussian;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sinkbench_policies::ecot::{format_chain, label_primitives};
@@ -34,6 +34,7 @@ use sinkbench_policies::geometry::euler_to_rotation;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::Task;
 
+use crate::action_noise::{label_of, NoisyDemonstrator};
 use crate::dataset::stats::episode_stats;
 use crate::dataset::write::{episode_batch, episode_path, write_meta, write_parquet};
 use crate::dataset::{read, DatasetKind, Episode, EpisodeMeta, FrameRow, IMAGE_SIDE};
@@ -82,6 +83,11 @@ pub struct CollectOptions {
     /// still resume.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub grip_rise: f64,
+    /// Noise on the executed translation of each robot step (m, standard deviation), the
+    /// expert's clean action kept as the label ([`crate::action_noise`]); absent from
+    /// collect.json when 0, so earlier collections still resume.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub action_noise: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -289,7 +295,8 @@ pub fn collect(
             todo.par_iter()
                 .map(|&(t, k)| -> Result<LedgerLine> {
                     let task = &tasks[t];
-                    let mut policy = ExpertPolicy::with_grip_rise(opts.grip_rise);
+                    let expert = ExpertPolicy::with_grip_rise(opts.grip_rise);
+                    let mut policy = NoisyDemonstrator::new(expert, opts.action_noise);
                     let line = match run_trial(task, assets, &config, opts.seed, k, &mut policy) {
                         Ok(o) => {
                             let kept = o.score.success && !o.termination.is_failure();
@@ -505,7 +512,7 @@ fn frame_of(
     Ok(FrameRow {
         image_png: png,
         state: state.map(|v| v as f32),
-        action: (!hand).then(|| r.action.map(|v| v as f32)),
+        action: (!hand).then(|| label_of(&r.action, &r.info).map(|v| v as f32)),
         instruction: instruction.to_string(),
         reasoning: format_chain(&chain),
         gripper_px: px.unwrap_or([-1, -1]),

@@ -45,6 +45,11 @@ pub struct CollectArgs {
     /// of standing still (m; at most 0.01).
     #[arg(long, default_value_t = 0.0)]
     pub grip_rise: f64,
+    /// Robot only: noise on each executed step's translation (m, standard deviation; at most
+    /// 0.01), the expert's clean action recorded as the label (DART), so that the episodes
+    /// show the expert correcting small errors a learner makes.
+    #[arg(long, default_value_t = 0.0)]
+    pub action_noise: f64,
     /// Stop after this many trials (rerun the same command to resume); the dataset is written
     /// when every task is done.
     #[arg(long)]
@@ -65,6 +70,11 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         "--track-noise-m must be a non-negative number"
     );
     sinkbench_bench::policy_spec::check_grip_rise(args.grip_rise)?;
+    sinkbench_bench::action_noise::check(args.action_noise)?;
+    anyhow::ensure!(
+        args.action_noise == 0.0 || args.embodiment == EmbodimentKind::Robot,
+        "--action-noise is for robot demonstrations: a human video has no actions to label\nhint: leave it out with --embodiment hand"
+    );
     let assets = SimAssets::load_default().context("loading assets")?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
@@ -77,6 +87,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         track_noise_m: args.track_noise_m,
         task_episodes: args.task_episodes.iter().cloned().collect(),
         grip_rise: args.grip_rise,
+        action_noise: args.action_noise,
     };
     let t0 = std::time::Instant::now();
     let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;

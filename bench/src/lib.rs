@@ -7,6 +7,7 @@
 //! [`train`] trains models on them. The authoring commands ([`tasks_cmd`],
 //! [`render_cmd`]) draw tasks for their authors. It is the only crate that writes files.
 
+pub mod action_noise;
 pub mod agreement;
 pub mod collect;
 pub mod compare;

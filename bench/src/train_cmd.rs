@@ -71,6 +71,11 @@ pub struct TrainArgs {
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
     pub shift_px: usize,
+    /// Start from this checkpoint's weights (a `sinkbench train` folder with the config and
+    /// tokenizer this run would build) instead of a fresh initialisation: fine-tuning. The
+    /// optimizer and the learning-rate schedule start afresh.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
     /// Peak learning rate (AdamW).
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
@@ -130,6 +135,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.action_weight = a.action_weight;
     opts.drop_noops = a.drop_noops;
     opts.gripper_in_prompt = a.gripper_in_prompt;
+    opts.init = a.init.clone();
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
     opts.save_every = a.save_every;

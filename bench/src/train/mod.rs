@@ -90,6 +90,11 @@ pub struct TrainOptions {
     /// OpenVLA nor ECoT has it. False is what runs made before this option recorded.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub gripper_in_prompt: bool,
+    /// Start from this checkpoint's weights instead of a fresh initialisation (fine-tuning);
+    /// its config.json and tokenizer.json must be the ones this run would write. The optimizer
+    /// and the schedule start afresh. `None` is what runs made before this option recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<PathBuf>,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -131,6 +136,7 @@ impl TrainOptions {
             action_weight: 1.0,
             drop_noops: false,
             gripper_in_prompt: false,
+            init: None,
         }
     }
 }

@@ -69,6 +69,56 @@ struct Split {
     val: Vec<(usize, Sequence)>,
 }
 
+/// Checks that the checkpoint `init` a run starts from has the tokenizer and config the run
+/// would write: its weights then mean the same ids, shapes and prompt.
+fn check_init(init: &Path, tokenizer: &str, config: &serde_json::Value) -> Result<()> {
+    let read = |name: &str| {
+        std::fs::read_to_string(init.join(name))
+            .with_context(|| format!("--init {}: reading its {name}", init.display()))
+    };
+    let theirs: serde_json::Value = serde_json::from_str(&read("config.json")?)
+        .with_context(|| format!("--init {}: its config.json", init.display()))?;
+    // Ours read back from its text as theirs was: serde_json's parser is not exact to the last
+    // bit, so a value and its parsed text may differ there.
+    let config: serde_json::Value = serde_json::from_str(&serde_json::to_string_pretty(config)?)?;
+    let config = &config;
+    if &theirs != config {
+        bail!(
+            "--init {}: its config.json differs from this run's in {}\nhint: the same --config and --gripper-in-prompt as the run that made it",
+            init.display(),
+            differing_keys(&theirs, config).join(", ")
+        );
+    }
+    if read("tokenizer.json")? != tokenizer {
+        bail!(
+            "--init {}: its tokenizer differs from the one built from these datasets (other words)\nhint: fine-tune on data of the same tasks and recipe",
+            init.display()
+        );
+    }
+    Ok(())
+}
+
+/// The keys (dotted paths, down to the first level of nesting that differs) where two JSON
+/// objects differ.
+fn differing_keys(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter()
+                .filter(|k| x.get(*k) != y.get(*k))
+                .flat_map(|k| match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) if u.is_object() && v.is_object() => differing_keys(u, v)
+                        .into_iter()
+                        .map(|d| format!("{k}.{d}"))
+                        .collect(),
+                    _ => vec![k.clone()],
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    }
+}
+
 /// Trains `opts` into `out` (resuming what is there), with a progress bar when `progress`;
 /// with `until`, this sitting stops (saved) after that step, and a later call goes on.
 pub fn train(
@@ -155,7 +205,7 @@ pub fn train(
     )?;
     // The model trains under the config.json it saves, gripper key and all.
     let config: VlaConfig =
-        serde_json::from_value(config_json).context("the checkpoint's config.json")?;
+        serde_json::from_value(config_json.clone()).context("the checkpoint's config.json")?;
 
     let split_robot = sequences(opts, &tokenizer, &robot, false)?;
     let split_human = sequences(opts, &tokenizer, &human, true)?;
@@ -190,6 +240,10 @@ pub fn train(
         opt.restore(&moments.into_iter().collect(), state.step)?;
         start = state.step;
         log(format!("resuming {} from step {start}", out.display()));
+    } else if let Some(init) = &opts.init {
+        check_init(init, &tok_text, &config_json)?;
+        params.load(&init.join("model.safetensors"), device)?;
+        log(format!("starting from the weights of {}", init.display()));
     }
     let csv_path = out.join("train/loss.csv");
     let mut rows = curves::read(&csv_path, start)?;
@@ -397,6 +451,14 @@ fn check(opts: &TrainOptions) -> Result<()> {
     }
     if opts.batch == 0 || opts.steps == 0 || opts.eval_every == 0 || opts.save_every == 0 {
         bail!("--batch, --steps, --eval-every and --save-every must be at least 1");
+    }
+    if let Some(init) = &opts.init {
+        if !init.join("model.safetensors").is_file() {
+            bail!(
+                "--init {}: no model.safetensors there\nhint: the folder a `sinkbench train` run wrote",
+                init.display()
+            );
+        }
     }
     if !(0.0..=1.0).contains(&opts.phase_balance) {
         bail!("--phase-balance must be in [0, 1] (0: frames uniformly, 1: phases uniformly)");
