@@ -1048,4 +1048,22 @@ fn a_run_started_from_a_checkpoint_starts_where_that_one_ended() {
         .unwrap_err()
     );
     assert!(e.contains("no model.safetensors"), "{e}");
+    // A checkpoint whose tokenizer lacks the words of these datasets: one trained on the
+    // robot frames alone has never seen the human videos' bottle.
+    let robot_only = scratch("init-robot-only");
+    train(
+        &tiny(Recipe::Ecot, 1),
+        &robot_only,
+        &Device::Cpu,
+        false,
+        None,
+    )
+    .unwrap();
+    let mut unseen = o.clone();
+    unseen.init = Some(robot_only);
+    let e = format!(
+        "{:#}",
+        train(&unseen, &scratch("init-unseen"), &Device::Cpu, false, None).unwrap_err()
+    );
+    assert!(e.contains("no id for") && e.contains("bottle"), "{e}");
 }

@@ -69,30 +69,51 @@ struct Split {
     val: Vec<(usize, Sequence)>,
 }
 
-/// Checks that the checkpoint `init` a run starts from has the tokenizer and config the run
-/// would write: its weights then mean the same ids, shapes and prompt.
-fn check_init(init: &Path, tokenizer: &str, config: &serde_json::Value) -> Result<()> {
-    let read = |name: &str| {
-        std::fs::read_to_string(init.join(name))
-            .with_context(|| format!("--init {}: reading its {name}", init.display()))
-    };
-    let theirs: serde_json::Value = serde_json::from_str(&read("config.json")?)
+/// Checks that the checkpoint `init` a run starts from has the config the run would write:
+/// its weights then have the shapes and prompt this run trains.
+fn check_init(init: &Path, config: &serde_json::Value) -> Result<()> {
+    let text = std::fs::read_to_string(init.join("config.json"))
+        .with_context(|| format!("--init {}: reading its config.json", init.display()))?;
+    let theirs: serde_json::Value = serde_json::from_str(&text)
         .with_context(|| format!("--init {}: its config.json", init.display()))?;
     // Ours read back from its text as theirs was: serde_json's parser is not exact to the last
     // bit, so a value and its parsed text may differ there.
     let config: serde_json::Value = serde_json::from_str(&serde_json::to_string_pretty(config)?)?;
-    let config = &config;
-    if &theirs != config {
+    if theirs != config {
         bail!(
             "--init {}: its config.json differs from this run's in {}\nhint: the same --config and --gripper-in-prompt as the run that made it",
             init.display(),
-            differing_keys(&theirs, config).join(", ")
+            differing_keys(&theirs, &config).join(", ")
         );
     }
-    if read("tokenizer.json")? != tokenizer {
+    Ok(())
+}
+
+/// The tokenizer of the checkpoint `init`.
+fn init_tokenizer(init: &Path) -> Result<Tokenizer> {
+    Tokenizer::from_file(init.join("tokenizer.json"))
+        .map_err(|e| anyhow!("--init {}: reading its tokenizer.json: {e}", init.display()))
+}
+
+/// Checks that every piece of `texts` is known to the tokenizer of the checkpoint `init`: a
+/// word it lacks would be `<unk>`, which its weights never saw.
+fn check_coverage(init: &Path, tokenizer: &Tokenizer, texts: &[String]) -> Result<()> {
+    let mut unknown = std::collections::BTreeSet::new();
+    let distinct: std::collections::BTreeSet<&String> = texts.iter().collect();
+    for t in distinct {
+        for p in super::vocab::pieces(t)? {
+            if tokenizer.token_to_id(&p).is_none() {
+                unknown.insert(p);
+            }
+        }
+    }
+    if !unknown.is_empty() {
+        let some: Vec<String> = unknown.iter().take(8).map(|p| format!("{p:?}")).collect();
         bail!(
-            "--init {}: its tokenizer differs from the one built from these datasets (other words)\nhint: fine-tune on data of the same tasks and recipe",
-            init.display()
+            "--init {}: its tokenizer has no id for {} piece(s) of these datasets' texts: {}\nhint: fine-tune on data of the tasks and objects it was trained on",
+            init.display(),
+            unknown.len(),
+            some.join(", ")
         );
     }
     Ok(())
@@ -188,7 +209,12 @@ pub fn train(
         _ => Vec::new(),
     };
 
-    let tokenizer = build_tokenizer(&robot, &human, opts.gripper_in_prompt)?;
+    let texts = training_texts(&robot, &human, opts.gripper_in_prompt);
+    let tokenizer = match &opts.init {
+        // A fine-tune keeps the ids its weights were trained with.
+        Some(init) => init_tokenizer(init)?,
+        None => build_tokenizer(&texts)?,
+    };
     let tok_text = tokenizer
         .to_string(false)
         .map_err(|e| anyhow!("serializing the tokenizer: {e}"))?;
@@ -196,6 +222,10 @@ pub fn train(
     let mut config_json = spec.config_json(vocab);
     if opts.gripper_in_prompt {
         config_json["sinkbench_gripper_in_prompt"] = true.into();
+    }
+    if let Some(init) = &opts.init {
+        check_init(init, &config_json)?;
+        check_coverage(init, &tokenizer, &texts)?;
     }
     write_if_changed(&out.join("tokenizer.json"), &tok_text, "tokenizer.json")?;
     write_if_changed(
@@ -241,7 +271,6 @@ pub fn train(
         start = state.step;
         log(format!("resuming {} from step {start}", out.display()));
     } else if let Some(init) = &opts.init {
-        check_init(init, &tok_text, &config_json)?;
         params.load(&init.join("model.safetensors"), device)?;
         log(format!("starting from the weights of {}", init.display()));
     }
@@ -495,22 +524,32 @@ fn differences(a: &TrainOptions, b: &TrainOptions) -> String {
         .join("\n")
 }
 
-/// The tokenizer of these frames: both prompts of every instruction, and every chain (and,
-/// from [`VocabBuilder::build`], every pixel coordinate, so shifted chains tokenize too).
-fn build_tokenizer(robot: &[RawFrame], human: &[RawFrame], gripper: bool) -> Result<Tokenizer> {
-    let mut b = VocabBuilder::default();
+/// The texts a tokenizer must cover: both prompts of every instruction, every chain with the
+/// ` ACTION:` after it, and (with the gripper in the prompt) every gripper note, each once.
+fn training_texts(robot: &[RawFrame], human: &[RawFrame], gripper: bool) -> Vec<String> {
+    let mut texts = Vec::new();
     if gripper {
         for tenths in 0..=10 {
-            b.add(&gripper_note(tenths as f64 / 10.0))?;
+            texts.push(gripper_note(tenths as f64 / 10.0));
         }
     }
     let mut seen = std::collections::BTreeSet::new();
     for f in robot.iter().chain(human) {
         if seen.insert(f.instruction.as_str()) {
-            b.add(&ecot_prompt(&f.instruction))?;
-            b.add(&openvla_prompt(&f.instruction))?;
+            texts.push(ecot_prompt(&f.instruction));
+            texts.push(openvla_prompt(&f.instruction));
         }
-        b.add(&format!("{} ACTION:", f.chain))?;
+        texts.push(format!("{} ACTION:", f.chain));
+    }
+    texts
+}
+
+/// The tokenizer of these texts (and, from [`VocabBuilder::build`], every pixel coordinate, so
+/// shifted chains tokenize too).
+fn build_tokenizer(texts: &[String]) -> Result<Tokenizer> {
+    let mut b = VocabBuilder::default();
+    for t in texts {
+        b.add(t)?;
     }
     Ok(b.build()?.0)
 }
