@@ -766,3 +766,23 @@ fn the_grip_rise_expert_rises_while_it_closes_and_opens_and_still_places_the_toy
         assert!(e.contains("--grip-rise") && e.contains("0.01"), "{e}");
     }
 }
+
+#[test]
+fn a_folder_another_run_is_writing_is_refused_and_left_alone() {
+    let scripted = PolicySpec::new("scripted", None, &[], 30.0).unwrap();
+    let out = tmp("locked");
+    std::fs::create_dir_all(&out).unwrap();
+    // Another run holds the folder.
+    let held = sinkbench_bench::folder_lock::FolderLock::acquire(&out, "eval").unwrap();
+    let e = format!(
+        "{:#}",
+        evaluate(&options(out.clone(), 1, 1), &scripted, assets()).unwrap_err()
+    );
+    assert!(e.contains("in use") && e.contains("hint"), "{e}");
+    assert!(!out.join("trials.csv").exists(), "nothing was written");
+    // Once it is done, the folder is free.
+    drop(held);
+    let r = evaluate(&options(out.clone(), 1, 1), &scripted, assets()).unwrap();
+    assert!(!r.rows.is_empty());
+    let _ = std::fs::remove_dir_all(&out);
+}

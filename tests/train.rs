@@ -1067,3 +1067,20 @@ fn a_run_started_from_a_checkpoint_starts_where_that_one_ended() {
     );
     assert!(e.contains("no id for") && e.contains("bottle"), "{e}");
 }
+
+#[test]
+fn a_folder_another_run_is_training_into_is_refused() {
+    let out = scratch("locked");
+    std::fs::create_dir_all(&out).unwrap();
+    let held = sinkbench_bench::folder_lock::FolderLock::acquire(&out, "train").unwrap();
+    let e = format!(
+        "{:#}",
+        train(&tiny(Recipe::Ecot, 1), &out, &Device::Cpu, false, None).unwrap_err()
+    );
+    assert!(
+        e.contains("in use") && e.contains("another `sinkbench train`"),
+        "{e}"
+    );
+    assert!(!out.join("config.json").exists(), "nothing was written");
+    drop(held);
+}

@@ -216,6 +216,7 @@ pub fn collect(
         bail!("--task-episodes names `{id}`, which is not among the collected tasks\nhint: `sinkbench tasks` lists the suites' task ids");
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let _lock = crate::folder_lock::FolderLock::acquire(out, "collect")?;
     let opts_path = out.join("collect.json");
     if let Ok(text) = std::fs::read_to_string(&opts_path) {
         let before: CollectOptions = serde_json::from_str(&text)

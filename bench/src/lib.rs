@@ -14,6 +14,7 @@ pub mod compare;
 pub mod dataset;
 pub mod experiment;
 pub mod expert;
+pub mod folder_lock;
 pub mod merge;
 pub mod observe;
 pub mod policy_spec;

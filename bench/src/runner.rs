@@ -147,6 +147,7 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
     let items = work(&tasks, opts.trials, opts.shard);
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating {}", opts.out.display()))?;
+    let _lock = crate::folder_lock::FolderLock::acquire(&opts.out, "eval")?;
     let csv_path = opts.out.join("trials.csv");
     let steps_path = opts.out.join("steps.jsonl");
     if opts.resume {

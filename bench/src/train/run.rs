@@ -152,6 +152,7 @@ pub fn train(
     check(opts)?;
     std::fs::create_dir_all(out.join("train"))
         .with_context(|| format!("creating {}", out.display()))?;
+    let _lock = crate::folder_lock::FolderLock::acquire(out, "train")?;
     let options_path = out.join("train/options.json");
     let options_text = serde_json::to_string_pretty(opts)?;
     if options_path.exists() {
