@@ -112,25 +112,11 @@ pub fn check(sigma: f64) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sinkbench_policies::fakes::ZeroPolicy;
     use sinkbench_policies::CameraImage;
 
-    /// Always the same action: the expert's close, say.
-    struct Still;
-
-    impl Policy for Still {
-        fn id(&self) -> PolicyId {
-            PolicyId {
-                name: "still".into(),
-                checkpoint: None,
-            }
-        }
-        fn reset(&mut self, _: &EpisodeInfo) -> Result<()> {
-            Ok(())
-        }
-        fn act(&mut self, _: &Observation) -> Result<Step> {
-            Ok(Step::action([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
-        }
-    }
+    /// What [`ZeroPolicy`] sends every step: still, the gripper open.
+    const CLEAN: [f64; 7] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
 
     fn episode(trial_seed: u64) -> EpisodeInfo {
         EpisodeInfo {
@@ -156,7 +142,7 @@ mod tests {
 
     /// The executed actions of `n` steps of a trial with this seed.
     fn run(sigma: f64, trial_seed: u64, n: usize) -> Vec<Step> {
-        let mut p = NoisyDemonstrator::new(Still, sigma);
+        let mut p = NoisyDemonstrator::new(ZeroPolicy, sigma);
         p.reset(&episode(trial_seed)).unwrap();
         (0..n).map(|_| p.act(&obs()).unwrap()).collect()
     }
@@ -166,10 +152,10 @@ mod tests {
         let steps = run(0.004, 7, 2000);
         let mut sq = 0.0;
         for s in &steps {
-            assert_eq!(label_of(&s.action, &s.info), [0.0; 7]);
+            assert_eq!(label_of(&s.action, &s.info), CLEAN);
             assert_eq!(
                 s.action[3..],
-                [0.0; 4],
+                CLEAN[3..],
                 "rotation and gripper are not perturbed"
             );
             sq += s.action[..3].iter().map(|v| v * v).sum::<f64>();
@@ -190,11 +176,14 @@ mod tests {
     #[test]
     fn no_noise_leaves_the_demonstrator_as_it_is() {
         for s in run(0.0, 7, 5) {
-            assert_eq!(s.action, [0.0; 7]);
+            assert_eq!(s.action, CLEAN);
             assert!(s.info.is_empty());
         }
-        assert_eq!(NoisyDemonstrator::new(Still, 0.0).id(), Still.id());
-        assert!(NoisyDemonstrator::new(Still, 0.004)
+        assert_eq!(
+            NoisyDemonstrator::new(ZeroPolicy, 0.0).id(),
+            ZeroPolicy.id()
+        );
+        assert!(NoisyDemonstrator::new(ZeroPolicy, 0.004)
             .id()
             .checkpoint
             .unwrap()

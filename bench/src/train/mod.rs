@@ -14,6 +14,7 @@ pub mod augment;
 pub mod batch;
 pub mod curves;
 pub mod data;
+pub mod init_from;
 pub mod optim;
 pub mod params;
 pub mod recipe;

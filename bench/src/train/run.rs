@@ -28,6 +28,7 @@ use super::augment;
 use super::batch::{forward, Example};
 use super::curves::{self, LossRow};
 use super::data::{self, validation_episodes, RawFrame, Selection};
+use super::init_from;
 use super::optim::AdamW;
 use super::params::{save_tensors, Params};
 use super::recipe::{FrameText, Sequence, SequenceBuilder};
@@ -67,77 +68,6 @@ struct SavedState {
 struct Split {
     train: Vec<(usize, Sequence)>,
     val: Vec<(usize, Sequence)>,
-}
-
-/// Checks that the checkpoint `init` a run starts from has the config the run would write:
-/// its weights then have the shapes and prompt this run trains.
-fn check_init(init: &Path, config: &serde_json::Value) -> Result<()> {
-    let text = std::fs::read_to_string(init.join("config.json"))
-        .with_context(|| format!("--init {}: reading its config.json", init.display()))?;
-    let theirs: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("--init {}: its config.json", init.display()))?;
-    // Ours read back from its text as theirs was: serde_json's parser is not exact to the last
-    // bit, so a value and its parsed text may differ there.
-    let config: serde_json::Value = serde_json::from_str(&serde_json::to_string_pretty(config)?)?;
-    if theirs != config {
-        bail!(
-            "--init {}: its config.json differs from this run's in {}\nhint: the same --config and --gripper-in-prompt as the run that made it",
-            init.display(),
-            differing_keys(&theirs, &config).join(", ")
-        );
-    }
-    Ok(())
-}
-
-/// The tokenizer of the checkpoint `init`.
-fn init_tokenizer(init: &Path) -> Result<Tokenizer> {
-    Tokenizer::from_file(init.join("tokenizer.json"))
-        .map_err(|e| anyhow!("--init {}: reading its tokenizer.json: {e}", init.display()))
-}
-
-/// Checks that every piece of `texts` is known to the tokenizer of the checkpoint `init`: a
-/// word it lacks would be `<unk>`, which its weights never saw.
-fn check_coverage(init: &Path, tokenizer: &Tokenizer, texts: &[String]) -> Result<()> {
-    let mut unknown = std::collections::BTreeSet::new();
-    let distinct: std::collections::BTreeSet<&String> = texts.iter().collect();
-    for t in distinct {
-        for p in super::vocab::pieces(t)? {
-            if tokenizer.token_to_id(&p).is_none() {
-                unknown.insert(p);
-            }
-        }
-    }
-    if !unknown.is_empty() {
-        let some: Vec<String> = unknown.iter().take(8).map(|p| format!("{p:?}")).collect();
-        bail!(
-            "--init {}: its tokenizer has no id for {} piece(s) of these datasets' texts: {}\nhint: fine-tune on data of the tasks and objects it was trained on",
-            init.display(),
-            unknown.len(),
-            some.join(", ")
-        );
-    }
-    Ok(())
-}
-
-/// The keys (dotted paths, down to the first level of nesting that differs) where two JSON
-/// objects differ.
-fn differing_keys(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
-    match (a.as_object(), b.as_object()) {
-        (Some(x), Some(y)) => {
-            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
-            keys.into_iter()
-                .filter(|k| x.get(*k) != y.get(*k))
-                .flat_map(|k| match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) if u.is_object() && v.is_object() => differing_keys(u, v)
-                        .into_iter()
-                        .map(|d| format!("{k}.{d}"))
-                        .collect(),
-                    _ => vec![k.clone()],
-                })
-                .collect()
-        }
-        _ => Vec::new(),
-    }
 }
 
 /// Trains `opts` into `out` (resuming what is there), with a progress bar when `progress`;
@@ -213,7 +143,7 @@ pub fn train(
     let texts = training_texts(&robot, &human, opts.gripper_in_prompt);
     let tokenizer = match &opts.init {
         // A fine-tune keeps the ids its weights were trained with.
-        Some(init) => init_tokenizer(init)?,
+        Some(init) => init_from::tokenizer(init)?,
         None => build_tokenizer(&texts)?,
     };
     let tok_text = tokenizer
@@ -225,8 +155,8 @@ pub fn train(
         config_json["sinkbench_gripper_in_prompt"] = true.into();
     }
     if let Some(init) = &opts.init {
-        check_init(init, &config_json)?;
-        check_coverage(init, &tokenizer, &texts)?;
+        init_from::check_config(init, &config_json)?;
+        init_from::check_coverage(init, &tokenizer, &texts)?;
     }
     write_if_changed(&out.join("tokenizer.json"), &tok_text, "tokenizer.json")?;
     write_if_changed(
@@ -236,7 +166,7 @@ pub fn train(
     )?;
     // The model trains under the config.json it saves, gripper key and all.
     let config: VlaConfig =
-        serde_json::from_value(config_json.clone()).context("the checkpoint's config.json")?;
+        serde_json::from_value(config_json).context("the checkpoint's config.json")?;
 
     let split_robot = sequences(opts, &tokenizer, &robot, false)?;
     let split_human = sequences(opts, &tokenizer, &human, true)?;
@@ -272,7 +202,7 @@ pub fn train(
         start = state.step;
         log(format!("resuming {} from step {start}", out.display()));
     } else if let Some(init) = &opts.init {
-        params.load(&init.join("model.safetensors"), device)?;
+        params.load(&init_from::weights(init), device)?;
         log(format!("starting from the weights of {}", init.display()));
     }
     let csv_path = out.join("train/loss.csv");
@@ -483,12 +413,7 @@ fn check(opts: &TrainOptions) -> Result<()> {
         bail!("--batch, --steps, --eval-every and --save-every must be at least 1");
     }
     if let Some(init) = &opts.init {
-        if !init.join("model.safetensors").is_file() {
-            bail!(
-                "--init {}: no model.safetensors there\nhint: the folder a `sinkbench train` run wrote",
-                init.display()
-            );
-        }
+        init_from::check_weights(init)?;
     }
     if !(0.0..=1.0).contains(&opts.phase_balance) {
         bail!("--phase-balance must be in [0, 1] (0: frames uniformly, 1: phases uniformly)");
