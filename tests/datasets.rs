@@ -26,6 +26,7 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
         track_noise_m: 0.002,
         grip_rise: 0.0,
         action_noise: 0.0,
+        deliberate_miss: 0.0,
         task_episodes: Default::default(),
     }
 }
@@ -274,4 +275,58 @@ fn action_noise_is_executed_and_the_labels_stay_the_experts() {
     );
     let _ = std::fs::remove_dir_all(&clean_dir);
     let _ = std::fs::remove_dir_all(&noisy_dir);
+}
+
+#[test]
+fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
+    let mut opts = options(EmbodimentKind::Robot, &["train_pick_up_carrot"]);
+    opts.episodes_per_task = 1;
+    opts.track_noise_m = 0.0;
+    opts.track_noise_px = 0.0;
+    let plain_dir = out("miss-plain");
+    collect(&opts, assets(), 2, None, &plain_dir).unwrap();
+    opts.deliberate_miss = 1.0;
+    let miss_dir = out("miss-miss");
+    let s = collect(&opts, assets(), 2, None, &miss_dir).unwrap();
+    assert!(s.complete && s.episodes == 1, "the expert recovers: {s:?}");
+    let text = std::fs::read_to_string(miss_dir.join("collect.json")).unwrap();
+    assert!(text.contains("\"deliberate_miss\": 1.0"), "{text}");
+
+    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
+    let (plain, miss) = (first(&plain_dir), first(&miss_dir));
+    // The same layout, the same step limit: the miss's steps are what is missing.
+    assert_eq!(plain.seed, miss.seed);
+    assert!(
+        miss.frames.len() + 5 < plain.frames.len(),
+        "{} frames against {}",
+        miss.frames.len(),
+        plain.frames.len()
+    );
+    // It begins with the fingers shut on nothing, and the label is to open them, still.
+    let f0 = &miss.frames[0];
+    assert!(f0.state[6] < 0.2, "gripper opening {}", f0.state[6]);
+    let a0 = f0.action.unwrap();
+    assert!(a0[6] == 1.0 && a0[..3] == [0.0; 3], "{a0:?}");
+    // Shut higher than the true grasp closes: over the toy, not on it.
+    let closed_z = |frames: &[sinkbench_bench::dataset::FrameRow]| {
+        frames
+            .iter()
+            .find(|f| f.action.unwrap()[6] == 0.0)
+            .map(|f| f.state[2])
+            .unwrap()
+    };
+    let plain_grasp = closed_z(&plain.frames);
+    assert!(
+        f0.state[2] > plain_grasp + 0.01,
+        "missed at {} m, grasped at {plain_grasp} m",
+        f0.state[2]
+    );
+    // And then the toy is grasped after all: a later close at about the true height.
+    let regrasp = closed_z(&miss.frames);
+    assert!(
+        (regrasp - plain_grasp).abs() < 0.01,
+        "regrasped at {regrasp} m, grasped at {plain_grasp} m"
+    );
+    let _ = std::fs::remove_dir_all(&plain_dir);
+    let _ = std::fs::remove_dir_all(&miss_dir);
 }

@@ -55,6 +55,7 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
                 track_noise_m: 0.002,
                 grip_rise: 0.0,
                 action_noise: 0.0,
+                deliberate_miss: 0.0,
                 task_episodes: Default::default(),
             };
             let out = dir.join(name);

@@ -29,7 +29,7 @@ pub(crate) use rand_distr_free::gaussian;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sinkbench_policies::ecot::{format_chain, label_primitives};
-use sinkbench_policies::expert::ExpertPolicy;
+use sinkbench_policies::expert::{ExpertPolicy, DELIBERATE_MISS_KEY, MISS_CAUGHT_KEY};
 use sinkbench_policies::geometry::euler_to_rotation;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::Task;
@@ -88,6 +88,12 @@ pub struct CollectOptions {
     /// collect.json when 0, so earlier collections still resume.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub action_noise: f64,
+    /// Chance that a robot episode's first grasp misses on purpose and the expert recovers
+    /// (`ExpertPolicy::with_deliberate_miss`); the miss's steps are left out of the episode,
+    /// the recovery kept. Absent from collect.json when 0, so earlier collections still
+    /// resume.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub deliberate_miss: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -296,13 +302,22 @@ pub fn collect(
             todo.par_iter()
                 .map(|&(t, k)| -> Result<LedgerLine> {
                     let task = &tasks[t];
-                    let expert = ExpertPolicy::with_grip_rise(opts.grip_rise);
+                    let expert = ExpertPolicy::with_grip_rise(opts.grip_rise)
+                        .with_deliberate_miss(opts.deliberate_miss);
                     let mut policy = NoisyDemonstrator::new(expert, opts.action_noise);
                     let line = match run_trial(task, assets, &config, opts.seed, k, &mut policy) {
                         Ok(o) => {
-                            let kept = o.score.success && !o.termination.is_failure();
+                            // A deliberate miss that lifted the toy after all shows no
+                            // recovery: the trial is dropped like a failed one.
+                            let caught = o
+                                .records
+                                .iter()
+                                .any(|r| r.info.contains_key(MISS_CAUGHT_KEY));
+                            let kept = o.score.success && !o.termination.is_failure() && !caught;
+                            let mut frames = 0;
                             if kept {
                                 let ep = episode_of(task, &o, opts)?;
+                                frames = ep.frames.len();
                                 let batch = episode_batch(kind(opts), &ep, 0, 0, 0)?;
                                 write_parquet(&staged_path(out, &task.id, k), &batch)?;
                             }
@@ -311,9 +326,13 @@ pub fn collect(
                                 trial: k,
                                 seed: o.seed,
                                 kept,
-                                frames: if kept { o.records.len() } else { 0 },
+                                frames,
                                 score: o.score.score,
-                                reason: o.termination.reason(),
+                                reason: if caught && o.score.success {
+                                    "deliberate miss caught the toy".into()
+                                } else {
+                                    o.termination.reason()
+                                },
                             }
                         }
                         Err(e) => LedgerLine {
@@ -455,6 +474,11 @@ pub fn episode_of(task: &Task, o: &TrialOutcome, opts: &CollectOptions) -> Resul
     let hand = opts.embodiment == EmbodimentKind::Hand;
     let mut frames = Vec::new();
     for (k, r) in o.records.iter().enumerate() {
+        // A deliberate miss is not shown; the recovery from it is (MOVE above is labelled
+        // from the whole motion, so the kept frames' labels do not change).
+        if r.info.contains_key(DELIBERATE_MISS_KEY) {
+            continue;
+        }
         frames.push(frame_of(
             task,
             &o.instruction,

@@ -50,6 +50,11 @@ pub struct CollectArgs {
     /// show the expert correcting small errors a learner makes.
     #[arg(long, default_value_t = 0.0)]
     pub action_noise: f64,
+    /// Robot only: the chance (0 to 1) that an episode's first grasp misses on purpose,
+    /// closing over the toy, and the expert reopens and grasps again; the miss is left out of
+    /// the episode, the recovery kept, so that a learner sees what undoes a missed grasp.
+    #[arg(long, default_value_t = 0.0)]
+    pub deliberate_miss: f64,
     /// Stop after this many trials (rerun the same command to resume); the dataset is written
     /// when every task is done.
     #[arg(long)]
@@ -75,6 +80,15 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         args.action_noise == 0.0 || args.embodiment == EmbodimentKind::Robot,
         "--action-noise is for robot demonstrations: a human video has no actions to label\nhint: leave it out with --embodiment hand"
     );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.deliberate_miss),
+        "--deliberate-miss {}: must be a chance between 0 and 1\nhint: 0.5 gives half the episodes a missed first grasp",
+        args.deliberate_miss
+    );
+    anyhow::ensure!(
+        args.deliberate_miss == 0.0 || args.embodiment == EmbodimentKind::Robot,
+        "--deliberate-miss is for robot demonstrations: a hand has no gripper to miss with\nhint: leave it out with --embodiment hand"
+    );
     let assets = SimAssets::load_default().context("loading assets")?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
@@ -88,6 +102,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         task_episodes: args.task_episodes.iter().cloned().collect(),
         grip_rise: args.grip_rise,
         action_noise: args.action_noise,
+        deliberate_miss: args.deliberate_miss,
     };
     let t0 = std::time::Instant::now();
     let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;

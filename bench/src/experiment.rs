@@ -313,6 +313,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 track_noise_m: 0.003,
                 grip_rise: 0.0,
                 action_noise: 0.0,
+                deliberate_miss: 0.0,
                 task_episodes,
             };
             let s = collect(&c, assets, opts.jobs, None, dir)?;

@@ -43,7 +43,22 @@ pub struct ExpertPolicy {
     gripper_steps: u32,
     /// [`motion::MotionParams::grip_rise`].
     grip_rise: f64,
+    /// Chance that an episode's first grasp is a deliberate miss ([`motion::Miss`]).
+    miss_rate: f64,
+    /// This episode's miss, drawn from its trial seed at reset.
+    miss: Option<motion::Miss>,
 }
+
+/// The step-info key set (true) on the steps of a deliberate miss, up to the regrasp that
+/// recovers from it: a demonstration keeps the recovery and leaves these steps out.
+pub const DELIBERATE_MISS_KEY: &str = "deliberate_miss";
+/// The step-info key set (true) once a deliberate miss has lifted the toy after all: that
+/// episode shows no recovery.
+pub const MISS_CAUGHT_KEY: &str = "miss_caught";
+/// Largest horizontal offset of a deliberate miss from the true grasp (m).
+const MISS_ASIDE: f64 = 0.015;
+/// Range of the fingertips' height above the toy's top at a deliberate miss (m).
+const MISS_ABOVE_TOP: (f64, f64) = (0.005, 0.025);
 
 impl ExpertPolicy {
     /// The expert that rises `metres` a step while it closes or opens the gripper, instead of
@@ -53,6 +68,38 @@ impl ExpertPolicy {
             grip_rise: metres,
             ..Default::default()
         }
+    }
+
+    /// This expert, whose first grasp of an episode misses on purpose with chance `rate`
+    /// (drawn from the trial seed), then recovers by the regrasp rule ([`motion::Miss`]).
+    pub fn with_deliberate_miss(mut self, rate: f64) -> Self {
+        self.miss_rate = rate;
+        self
+    }
+
+    /// This episode's deliberate miss, if it has one.
+    pub fn miss(&self) -> Option<motion::Miss> {
+        self.miss
+    }
+
+    /// The miss of the episode with this trial seed, with chance `rate`: the fingers close
+    /// up to [`MISS_ASIDE`] beside the grasp and [`MISS_ABOVE_TOP`] over the toy.
+    fn draw_miss(rate: f64, trial_seed: u64) -> Option<motion::Miss> {
+        use rand::{Rng, SeedableRng};
+        if rate <= 0.0 {
+            return None;
+        }
+        // Its own stream, apart from the layout's: "miss".
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(trial_seed ^ 0x6d69_7373);
+        if rng.random::<f64>() >= rate {
+            return None;
+        }
+        let r = MISS_ASIDE * rng.random::<f64>().sqrt();
+        let a = std::f64::consts::TAU * rng.random::<f64>();
+        Some(motion::Miss {
+            aside: [r * a.cos(), r * a.sin()],
+            above_top: rng.random_range(MISS_ABOVE_TOP.0..MISS_ABOVE_TOP.1),
+        })
     }
 
     /// The motion stage of the current move, for tests and logs.
@@ -107,6 +154,8 @@ impl ExpertPolicy {
                 let params = motion::MotionParams {
                     finger_reach: plan.finger_reach,
                     grip_rise: self.grip_rise,
+                    // Only the episode's first grasp misses.
+                    miss: self.miss.filter(|_| self.index == 0),
                     ..Default::default()
                 };
                 self.current = Some(PickPlace::with_params(
@@ -247,7 +296,16 @@ impl Policy for ExpertPolicy {
         PolicyId {
             name: "scripted".into(),
             // The standard expert has no configuration to name; a variant says how it differs.
-            checkpoint: (self.grip_rise != 0.0).then(|| format!("grip-rise {} m", self.grip_rise)),
+            checkpoint: {
+                let mut parts = Vec::new();
+                if self.grip_rise != 0.0 {
+                    parts.push(format!("grip-rise {} m", self.grip_rise));
+                }
+                if self.miss_rate != 0.0 {
+                    parts.push(format!("deliberate miss {}", self.miss_rate));
+                }
+                (!parts.is_empty()).then(|| parts.join(", "))
+            },
         }
     }
 
@@ -269,6 +327,8 @@ impl Policy for ExpertPolicy {
             instruction: ep.instruction.clone(),
             control_hz: ep.control_hz,
             grip_rise: self.grip_rise,
+            miss_rate: self.miss_rate,
+            miss: Self::draw_miss(self.miss_rate, ep.trial_seed),
             ..Default::default()
         };
         Ok(())
@@ -282,8 +342,61 @@ impl Policy for ExpertPolicy {
             step.info
                 .insert("stage".into(), serde_json::json!(format!("{stage:?}")));
         }
+        if let Some(pp) = self.current.as_ref().filter(|_| self.index == 0) {
+            if pp.missing() {
+                step.info.insert(DELIBERATE_MISS_KEY.into(), true.into());
+            }
+            if pp.miss_caught() {
+                step.info.insert(MISS_CAUGHT_KEY.into(), true.into());
+            }
+        }
         step.raw_text = Some(crate::ecot::format::format_chain(&reasoning));
         step.reasoning = Some(reasoning);
         Ok(step)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The deliberate miss's draw: its chance, its bounds and its seed.
+    use super::*;
+
+    #[test]
+    fn a_miss_is_drawn_with_its_chance_within_its_bounds() {
+        assert!((0..200).all(|s| ExpertPolicy::draw_miss(0.0, s).is_none()));
+        for s in 0..200 {
+            let m = ExpertPolicy::draw_miss(1.0, s).expect("a chance of 1 always misses");
+            let r = m.aside[0].hypot(m.aside[1]);
+            assert!(r <= MISS_ASIDE, "aside {r}");
+            assert!((MISS_ABOVE_TOP.0..MISS_ABOVE_TOP.1).contains(&m.above_top));
+        }
+        let n = (0..2000)
+            .filter(|&s| ExpertPolicy::draw_miss(0.3, s).is_some())
+            .count();
+        assert!((520..680).contains(&n), "{n} of 2000 at 0.3");
+    }
+
+    #[test]
+    fn a_miss_follows_its_trial_seed() {
+        assert_eq!(
+            ExpertPolicy::draw_miss(1.0, 7),
+            ExpertPolicy::draw_miss(1.0, 7)
+        );
+        assert_ne!(
+            ExpertPolicy::draw_miss(1.0, 7),
+            ExpertPolicy::draw_miss(1.0, 8)
+        );
+    }
+
+    #[test]
+    fn the_id_names_a_deliberate_miss() {
+        assert_eq!(ExpertPolicy::default().id().checkpoint, None);
+        let id = ExpertPolicy::with_grip_rise(0.002)
+            .with_deliberate_miss(0.5)
+            .id();
+        assert_eq!(
+            id.checkpoint.as_deref(),
+            Some("grip-rise 0.002 m, deliberate miss 0.5")
+        );
     }
 }

@@ -127,7 +127,23 @@ pub struct MotionParams {
     /// to it may stay still before the plan moves on as it would at [`WAYPOINT_BUDGET`]: at the
     /// edge of the workspace a top-down turn is out of reach, and waiting does not bring it.
     pub stuck_steps: usize,
+    /// A first grasp aimed to miss, for recovery demonstrations (None: every grasp aims true).
+    pub miss: Option<Miss>,
 }
+
+/// A deliberate miss of the first grasp: the fingers close clear of the toy's top, the lift
+/// finds them empty, and the regrasp rule then shows the recovery (reopen, rise, approach and
+/// grasp again). `collect --deliberate-miss` records the recovery and leaves the miss out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Miss {
+    /// Horizontal offset of the missed grasp from the true one (world x and y, m).
+    pub aside: [f64; 2],
+    /// Height of the fingertips above the toy's top when they close (m).
+    pub above_top: f64,
+}
+
+/// Depth of the fingertips below the end-effector point (m).
+const FINGERTIP_BELOW_EE: f64 = 0.0156;
 
 impl Default for MotionParams {
     fn default() -> Self {
@@ -167,6 +183,7 @@ impl Default for MotionParams {
             on_toy: 0.012,
             waypoint_budget: 40,
             stuck_steps: 10,
+            miss: None,
         }
     }
 }
@@ -249,6 +266,8 @@ pub struct PickPlace {
     spin: f64,
     /// Shift of the grasp along the object's long axis (m), chosen per approach.
     slide: f64,
+    /// The deliberate miss closed on the toy after all (it lifted it).
+    miss_caught: bool,
 }
 
 impl PickPlace {
@@ -289,6 +308,7 @@ impl PickPlace {
             regrasps: 0,
             spin: 0.0,
             slide: 0.0,
+            miss_caught: false,
         })
     }
 
@@ -307,6 +327,17 @@ impl PickPlace {
         &self.goal.object
     }
 
+    /// Whether the current attempt is the deliberate miss ([`MotionParams::miss`]): true from
+    /// the start until the regrasp that follows it.
+    pub fn missing(&self) -> bool {
+        self.p.miss.is_some() && self.regrasps == 0 && !self.miss_caught
+    }
+
+    /// Whether the deliberate miss lifted the toy after all, so that no recovery follows.
+    pub fn miss_caught(&self) -> bool {
+        self.miss_caught
+    }
+
     /// The next action, or None when done.
     pub fn act(&mut self, world: View<'_>) -> Result<Option<[f64; 7]>> {
         loop {
@@ -319,6 +350,9 @@ impl PickPlace {
     }
 
     fn advance(&mut self) {
+        if self.stage == Stage::Lift && self.missing() {
+            self.miss_caught = true;
+        }
         let next = match self.stage {
             Stage::Approach => Stage::Descend,
             Stage::Descend => Stage::Close,
@@ -598,7 +632,15 @@ impl PickPlace {
                 } else {
                     self.grasp_z
                 };
-                let target = to_base(Vector3::new(point_world.x, point_world.y, z_world));
+                let (mut x, mut y, mut z_world) = (point_world.x, point_world.y, z_world);
+                if let (Some(m), true) = (self.p.miss, self.missing()) {
+                    x += m.aside[0];
+                    y += m.aside[1];
+                    if self.stage == Stage::Descend {
+                        z_world = z_world.max(top + FINGERTIP_BELOW_EE + m.above_top);
+                    }
+                }
+                let target = to_base(Vector3::new(x, y, z_world));
                 Ok(top_down(target, self.yaw))
             }
             Stage::Lift => {
