@@ -105,6 +105,19 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         o["human_caps"][0]["episodes"].as_u64().unwrap() as usize
     };
     assert_eq!((frames("rad-s0"), frames("rad-x2-s0")), (2, 4));
+    // Every arm trains on the best recipe: no-op frames left out, the gripper in the prompt.
+    for arm in &arms {
+        let o: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(opts.checkpoints.join(arm).join("train/options.json"))
+                .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(
+            (o["drop_noops"].as_bool(), o["gripper_in_prompt"].as_bool()),
+            (Some(true), Some(true)),
+            "{arm}"
+        );
+    }
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     for arm in &arms {
         assert!(report.contains(arm.as_str()), "{arm} in the report");

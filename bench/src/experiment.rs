@@ -367,6 +367,11 @@ fn train_arm(
             })
             .collect();
     }
+    // Every arm trains on the recipe that scored best on the training tasks
+    // (docs/training.md): robot frames that do nothing left out, the gripper's opening in
+    // the prompt.
+    t.drop_noops = true;
+    t.gripper_in_prompt = true;
     t.steps = opts.steps;
     t.batch = opts.batch;
     t.eval_every = (opts.steps / 9).max(1);
