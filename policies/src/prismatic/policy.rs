@@ -88,7 +88,8 @@ pub struct VlaOptions {
     /// ECoT's "reasoning freezing": regenerate the whole chain every N steps (ECoT used 5) and
     /// reuse its high-level part (task, plan, visible objects, subtask) in between.
     pub freeze_every: Option<u32>,
-    /// Overrides the preset's prompt; `{instruction}` is replaced by the instruction.
+    /// Overrides the preset's prompt; `{instruction}` is replaced by the instruction and
+    /// `{gripper}` by the gripper's opening note (empty for a checkpoint trained without it).
     pub prompt_template: Option<String>,
 }
 
@@ -144,6 +145,9 @@ impl VlaPolicy {
             .map_err(|m| {
                 PolicyError::Model(format!("{}: {m}", model.dir.join("config.json").display()))
             })?;
+        if let Some(t) = &options.prompt_template {
+            check_template(t, model.config.sinkbench_gripper_in_prompt)?;
+        }
         let tokens = ActionTokenizer::new(model.config.unpadded_vocab());
         Ok(VlaPolicy {
             model,
@@ -176,7 +180,7 @@ impl VlaPolicy {
             .sinkbench_gripper_in_prompt
             .then_some(obs.proprio.gripper);
         match &self.options.prompt_template {
-            Some(t) => t.replace("{instruction}", &self.instruction),
+            Some(t) => fill_template(t, &self.instruction, opening),
             None => self.preset.prompt_with(&self.instruction, opening),
         }
     }
@@ -286,6 +290,25 @@ impl Policy for VlaPolicy {
     }
 }
 
+/// A prompt template filled: `{instruction}` and `{gripper}` (the opening's note, or nothing).
+pub fn fill_template(template: &str, instruction: &str, opening: Option<f64>) -> String {
+    let note = opening.map(prompt::gripper_note).unwrap_or_default();
+    template
+        .replace("{instruction}", instruction)
+        .replace("{gripper}", &note)
+}
+
+/// Refuses a template that would hide the gripper's opening from a checkpoint trained to read
+/// it.
+pub fn check_template(template: &str, gripper_in_prompt: bool) -> Result<()> {
+    if gripper_in_prompt && !template.contains("{gripper}") {
+        return Err(PolicyError::Model(format!(
+            "prompt template `{template}`: this checkpoint was trained with the gripper's opening in its prompt (sinkbench_gripper_in_prompt)\nhint: put `{{gripper}}` where the note goes, as in `USER: What action should the robot take to {{instruction}}?{{gripper}} ASSISTANT: TASK:`"
+        )));
+    }
+    Ok(())
+}
+
 /// The decoder strips the first space of a generation; put it back after a primed prefix.
 fn leading_space(primed: &str, text: &str) -> String {
     if primed.is_empty() || text.starts_with(' ') {
@@ -336,4 +359,32 @@ pub fn checkpoint_hash(dir: &Path) -> std::io::Result<String> {
         }
     }
     Ok(crate::fakes::short_digest(&hasher.finalize()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_template_gets_the_instruction_and_the_gripper_note() {
+        let t = "In: {instruction}?{gripper}\nOut:";
+        assert_eq!(
+            fill_template(t, "pick up the carrot", Some(0.21)),
+            "In: pick up the carrot? The gripper opening is 2 of 10.\nOut:"
+        );
+        assert_eq!(
+            fill_template(t, "pick up the carrot", None),
+            "In: pick up the carrot?\nOut:"
+        );
+    }
+
+    #[test]
+    fn a_template_without_the_note_is_refused_for_a_checkpoint_that_reads_it() {
+        assert!(check_template("In: {instruction}\nOut:", false).is_ok());
+        assert!(check_template("In: {instruction}{gripper}\nOut:", true).is_ok());
+        let e = check_template("In: {instruction}\nOut:", true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("{gripper}") && e.contains("hint"), "{e}");
+    }
 }
