@@ -419,7 +419,13 @@ fn golden_batched_generation_equals_each_request_alone() {
     for (k, (a, b)) in alone.iter().zip(&batched).enumerate() {
         assert_eq!(&b.tokens, a, "request {k}");
         assert_eq!(b.prompt_ids, requests[k].ids);
+        // All four decode in one batch, the OpenVLA prompt's other length included.
+        assert_eq!(b.batch, requests.len(), "request {k}");
     }
+    assert_ne!(requests[3].ids.len(), requests[0].ids.len());
+    // Rows that stop at different lengths leave the batch without disturbing the others.
+    let stops: std::collections::BTreeSet<usize> = alone.iter().map(Vec::len).collect();
+    assert!(stops.len() > 1, "generation lengths {stops:?}");
     // The golden request's tokens are still the reference's, and the altered images make
     // other chains (or the test would not see rows mixing).
     let golden = ids(&record()["presets"]["ecot"]["tokens"]);

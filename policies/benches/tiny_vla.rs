@@ -2,7 +2,8 @@
 //! (tests/fixtures/tiny-ecot: the real architecture, narrow): one `act` from a 256x256 camera
 //! image, for the ECoT preset (image, prompt, a 122-token chain and the action) and the
 //! OpenVLA preset (7 action tokens), and the prefill (vision + projector + prompt) alone; and
-//! four ECoT generations (64 tokens each) one after the other against one batch of four.
+//! four ECoT generations (64 tokens each) one after the other against one batch of four, with
+//! the prompts all of one length and of four lengths (trials of different instructions).
 //! It measures the pipeline's overhead, not a 7B model's speed (see README: in-process models).
 
 use std::path::Path;
@@ -69,6 +70,28 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("four_ecot_as_one_batch", |b| {
         b.iter(|| model.generate_batch(&requests, 64).unwrap())
+    });
+    let mixed: Vec<GenerationRequest> = [
+        "put the carrot on the plate",
+        "pick up the spoon",
+        "put the yellow block on the green block",
+        "put the eggplant in the sink",
+    ]
+    .iter()
+    .map(|i| GenerationRequest {
+        pixels: pixels.clone(),
+        ids: model.prompt_ids(&Preset::Ecot.prompt(i)).unwrap(),
+    })
+    .collect();
+    group.bench_function("four_ecot_lengths_one_by_one", |b| {
+        b.iter(|| {
+            for r in &mixed {
+                model.generate(&r.pixels, &r.ids, 64).unwrap();
+            }
+        })
+    });
+    group.bench_function("four_ecot_lengths_as_one_batch", |b| {
+        b.iter(|| model.generate_batch(&mixed, 64).unwrap())
     });
     group.finish();
 }

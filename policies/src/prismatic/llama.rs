@@ -44,6 +44,28 @@ impl KvCache {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+
+    /// The cache of a batch of `rows` sequences as one cache per row, each the one that row
+    /// would have had alone (the batch's keys and values are row-independent).
+    pub fn into_rows(self, rows: usize) -> Result<Vec<KvCache>> {
+        (0..rows)
+            .map(|i| {
+                let layers = self
+                    .layers
+                    .iter()
+                    .map(|slot| {
+                        slot.as_ref()
+                            .map(|(k, v)| Ok((k.narrow(0, i, 1)?, v.narrow(0, i, 1)?)))
+                            .transpose()
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                Ok(KvCache {
+                    layers,
+                    len: self.len,
+                })
+            })
+            .collect()
+    }
 }
 
 /// The language model.
@@ -154,6 +176,63 @@ impl Llama {
             .to_dtype(DType::F32)?)
     }
 
+    /// One decoding step of `B` sequences at different positions: `embeds` `[B, 1, hidden]`,
+    /// row `i` after `caches[i]`'s positions; returns `[B, vocab]` in f32. The norms, the
+    /// projections and the MLP run on all rows at once; each row's attention runs on its own
+    /// cache, so each row's logits are bit for bit those of [`Llama::forward_batch`] on that
+    /// row alone (on the CPU, whose matrix products are row-independent). This is what lets
+    /// trials whose prompts differ in length share a batch.
+    pub fn forward_ragged(&self, embeds: &Tensor, caches: &mut [&mut KvCache]) -> Result<Tensor> {
+        let (b, t, h) = embeds.dims3()?;
+        if t != 1 || b != caches.len() {
+            return Err(ModelError::Batch(format!(
+                "a ragged step takes one position of each of its {} rows, not [{b}, {t}]",
+                caches.len()
+            )));
+        }
+        let max = self.config.max_position_embeddings;
+        let mut tables = Vec::with_capacity(b);
+        for c in caches.iter() {
+            if c.len + 1 > max {
+                return Err(ModelError::Context {
+                    len: c.len + 1,
+                    max,
+                });
+            }
+            tables.push((self.cos.narrow(0, c.len, 1)?, self.sin.narrow(0, c.len, 1)?));
+        }
+        let mut x = embeds.clone();
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (q, k, v) = self.project(layer, &self.kernels.rms_norm(&layer.input_norm, &x)?)?;
+            let mut rows = Vec::with_capacity(b);
+            for (i, cache) in caches.iter_mut().enumerate() {
+                let (cos, sin) = &tables[i];
+                let row = |y: &Tensor| -> Result<Tensor> { Ok(y.narrow(0, i, 1)?.contiguous()?) };
+                rows.push(self.attend(
+                    row(&q)?,
+                    row(&k)?,
+                    row(&v)?,
+                    cos,
+                    sin,
+                    None,
+                    &mut cache.layers[l],
+                )?);
+            }
+            let out = Tensor::cat(&rows, 0)?.transpose(1, 2)?.reshape((b, 1, h))?;
+            x = (x + layer.attn.o.forward(&out)?)?;
+            x = (&x + self.mlp(layer, &x)?)?;
+        }
+        for c in caches.iter_mut() {
+            c.len += 1;
+        }
+        let last = self.kernels.rms_norm(&self.norm, &x)?;
+        Ok(self
+            .lm_head
+            .forward(&last)?
+            .squeeze(1)?
+            .to_dtype(DType::F32)?)
+    }
+
     /// The logits `[B, T, vocab]` of every position of `[B, T, hidden]` embeddings seen from
     /// the start (teacher forcing, for training: gradients flow back through everything).
     pub fn forward_all(&self, embeds: &Tensor) -> Result<Tensor> {
@@ -189,13 +268,32 @@ impl Llama {
                 slot,
             )?;
             x = (x + a)?;
-            let h = self.kernels.rms_norm(&layer.post_norm, &x)?;
-            let g = self.kernels.silu(&layer.gate.forward(&h)?)?;
-            let m = layer.down.forward(&(g * layer.up.forward(&h)?)?)?;
-            x = (x + m)?;
+            x = (&x + self.mlp(layer, &x)?)?;
         }
         cache.len = start + t;
         Ok(x)
+    }
+
+    /// A layer's SwiGLU MLP of its post-attention norm of `x`.
+    fn mlp(&self, layer: &Layer, x: &Tensor) -> Result<Tensor> {
+        let h = self.kernels.rms_norm(&layer.post_norm, x)?;
+        let g = self.kernels.silu(&layer.gate.forward(&h)?)?;
+        Ok(layer.down.forward(&(g * layer.up.forward(&h)?)?)?)
+    }
+
+    /// The queries, keys and values `[B, heads, T, head_dim]` of normed `x` `[B, T, hidden]`.
+    fn project(&self, layer: &Layer, x: &Tensor) -> Result<(Tensor, Tensor, Tensor)> {
+        let c = &self.config;
+        let (b, t, _) = x.dims3()?;
+        let (heads, kv_heads, hd) = (c.num_attention_heads, c.kv_heads(), c.head_dim());
+        let split = |y: Tensor, n: usize| -> Result<Tensor> {
+            Ok(y.reshape((b, t, n, hd))?.transpose(1, 2)?.contiguous()?)
+        };
+        Ok((
+            split(layer.attn.q.forward(x)?, heads)?,
+            split(layer.attn.k.forward(x)?, kv_heads)?,
+            split(layer.attn.v.forward(x)?, kv_heads)?,
+        ))
     }
 
     fn attention(
@@ -207,15 +305,31 @@ impl Llama {
         mask: Option<&Tensor>,
         slot: &mut Option<(Tensor, Tensor)>,
     ) -> Result<Tensor> {
-        let c = &self.config;
         let (b, t, h) = x.dims3()?;
+        let (q, k, v) = self.project(layer, x)?;
+        let out = self
+            .attend(q, k, v, cos, sin, mask, slot)?
+            .transpose(1, 2)?
+            .reshape((b, t, h))?;
+        Ok(layer.attn.o.forward(&out)?)
+    }
+
+    /// Causal attention of projected `q`, `k`, `v` (`[B, heads, T, head_dim]`, RoPE'd here at
+    /// the positions `cos` and `sin` give) after the keys and values cached in `slot`, which
+    /// then holds these too. Returns `[B, heads, T, head_dim]`.
+    #[allow(clippy::too_many_arguments)]
+    fn attend(
+        &self,
+        q: Tensor,
+        k: Tensor,
+        v: Tensor,
+        cos: &Tensor,
+        sin: &Tensor,
+        mask: Option<&Tensor>,
+        slot: &mut Option<(Tensor, Tensor)>,
+    ) -> Result<Tensor> {
+        let c = &self.config;
         let (heads, kv_heads, hd) = (c.num_attention_heads, c.kv_heads(), c.head_dim());
-        let split = |y: Tensor, n: usize| -> Result<Tensor> {
-            Ok(y.reshape((b, t, n, hd))?.transpose(1, 2)?.contiguous()?)
-        };
-        let q = split(layer.attn.q.forward(x)?, heads)?;
-        let k = split(layer.attn.k.forward(x)?, kv_heads)?;
-        let v = split(layer.attn.v.forward(x)?, kv_heads)?;
         let q = self.kernels.rope(&q, cos, sin)?;
         let k = self.kernels.rope(&k, cos, sin)?;
         let (k, v) = match slot.take() {
@@ -232,11 +346,7 @@ impl Llama {
             scores = scores.broadcast_add(m)?;
         }
         let attn = self.kernels.softmax_last_dim(&scores)?;
-        let out = attn
-            .matmul(&v.contiguous()?)?
-            .transpose(1, 2)?
-            .reshape((b, t, h))?;
-        Ok(layer.attn.o.forward(&out)?)
+        Ok(attn.matmul(&v.contiguous()?)?)
     }
 }
 

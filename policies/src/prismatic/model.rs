@@ -288,18 +288,23 @@ impl PrismaticVla {
             .ok_or_else(|| ModelError::Batch("a request got no generation".into()))
     }
 
-    /// Greedy generations of several requests at once, each up to `max_new` tokens. Requests
-    /// whose prompts are equally long run as one batch: one forward pass per token for all
-    /// of them, which is what makes batching pay on a GPU. Each result is its request's own
-    /// [`PrismaticVla::generate`] (on the CPU the same bits: tests/policies_golden.rs); rows
-    /// that reach EOS early ride along, ignored, until the batch's last one stops. The times
+    /// Greedy generations of several requests at once, each up to `max_new` tokens. The
+    /// prompts of one length are prefilled as one batch; then every request decodes in one
+    /// batch, whatever its prompt's length ([`super::llama::Llama::forward_ragged`]): one
+    /// forward pass per token for all of them, which is what makes batching pay (on a GPU, and
+    /// on the CPU for small models, whose passes cost little more for eight rows than for
+    /// one). Each result is its request's own [`PrismaticVla::generate`] (on the CPU the same
+    /// bits: tests/policies_golden.rs); a request that reaches EOS leaves the batch. The times
     /// of a batch are given to each of its rows.
     pub fn generate_batch(
         &self,
         requests: &[GenerationRequest],
         max_new: usize,
     ) -> Result<Vec<Generation>> {
-        let mut out: Vec<Option<Generation>> = vec![None; requests.len()];
+        let n = requests.len();
+        let t0 = Instant::now();
+        let mut logits: Vec<Option<Tensor>> = vec![None; n];
+        let mut caches: Vec<Option<KvCache>> = (0..n).map(|_| None).collect();
         let mut lengths: Vec<usize> = requests.iter().map(|r| r.ids.len()).collect();
         lengths.sort_unstable();
         lengths.dedup();
@@ -310,13 +315,75 @@ impl PrismaticVla {
                 .filter(|(_, r)| r.ids.len() == len)
                 .map(|(k, r)| (k, (r.pixels.as_slice(), r.ids.as_slice())))
                 .unzip();
-            for (k, g) in indices.into_iter().zip(self.generate_rows(&rows, max_new)?) {
-                out[k] = Some(g);
+            let (l, cache) = self.prefill_rows(&rows)?;
+            for (j, (k, c)) in indices.iter().zip(cache.into_rows(rows.len())?).enumerate() {
+                logits[*k] = Some(l.narrow(0, j, 1)?);
+                caches[*k] = Some(c);
             }
         }
-        out.into_iter()
-            .map(|g| g.ok_or_else(|| ModelError::Batch("a request got no generation".into())))
-            .collect()
+        let mut logits: Vec<Tensor> = logits
+            .into_iter()
+            .map(|l| l.ok_or_else(|| ModelError::Batch("a request got no prefill".into())))
+            .collect::<Result<_>>()?;
+        let mut caches: Vec<KvCache> = caches
+            .into_iter()
+            .map(|c| c.ok_or_else(|| ModelError::Batch("a request got no cache".into())))
+            .collect::<Result<_>>()?;
+        let prefill_s = t0.elapsed().as_secs_f64();
+        let eos = self.llm.config.eos_token_id;
+        // Each token after the first takes one more position: stop at the context's end.
+        let limit: Vec<usize> = caches
+            .iter()
+            .map(|c| {
+                max_new.min((self.llm.config.max_position_embeddings + 1).saturating_sub(c.len()))
+            })
+            .collect();
+        let t1 = Instant::now();
+        let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); n];
+        let mut done: Vec<bool> = limit.iter().map(|&m| m == 0).collect();
+        loop {
+            for k in 0..n {
+                if done[k] {
+                    continue;
+                }
+                let t = logits[k].argmax(1)?.to_vec1::<u32>()?[0];
+                tokens[k].push(t);
+                done[k] = t == eos || tokens[k].len() == limit[k];
+            }
+            let active: Vec<usize> = (0..n).filter(|&k| !done[k]).collect();
+            if active.is_empty() {
+                break;
+            }
+            let feed: Vec<[u32; 1]> = active
+                .iter()
+                .map(|&k| [*tokens[k].last().unwrap_or(&eos)])
+                .collect();
+            let feed: Vec<&[u32]> = feed.iter().map(|t| t.as_slice()).collect();
+            let mut rows: Vec<&mut KvCache> = caches
+                .iter_mut()
+                .zip(&done)
+                .filter(|(_, d)| !**d)
+                .map(|(c, _)| c)
+                .collect();
+            let next = self
+                .llm
+                .forward_ragged(&self.llm.embed_batch(&feed)?, &mut rows)?;
+            for (j, &k) in active.iter().enumerate() {
+                logits[k] = next.narrow(0, j, 1)?;
+            }
+        }
+        let decode_s = t1.elapsed().as_secs_f64();
+        Ok(requests
+            .iter()
+            .zip(tokens)
+            .map(|(r, tokens)| Generation {
+                prompt_ids: r.ids.clone(),
+                tokens,
+                prefill_s,
+                decode_s,
+                batch: n,
+            })
+            .collect())
     }
 
     /// Greedy decoding of rows with prompts of one length, as one batch.
