@@ -470,3 +470,45 @@ fn trials_asking_at_once_share_a_batch_and_get_their_own_answers() {
     assert_eq!(one.tokens, alone[0]);
     assert_eq!(short.counts(), (1, 1));
 }
+
+#[test]
+fn requests_arriving_while_a_lane_is_busy_wait_for_it_and_batch_together() {
+    let m = model();
+    let requests = batch_requests(&m);
+    let alone: Vec<Vec<u32>> = requests
+        .iter()
+        .map(|q| m.generate(&q.pixels, &q.ids, 80).unwrap().tokens)
+        .collect();
+    // No waiting for company: without lanes, every request would lead a batch of its own at
+    // once. With one lane, one batch runs at a time and the others gather behind it.
+    let requests = &requests;
+    let alone = &alone;
+    let run = |lanes: usize| {
+        let batcher =
+            Arc::new(Batcher::new(m.clone(), 4, std::time::Duration::ZERO).with_lanes(lanes));
+        let answers: Vec<Vec<u32>> = std::thread::scope(|s| {
+            // The first request starts its batch; the other three come while it runs.
+            let b = batcher.clone();
+            let q0 = requests[0].clone();
+            let first = s.spawn(move || b.generate(q0, 80).unwrap().tokens);
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            let rest: Vec<_> = requests[1..]
+                .iter()
+                .map(|q| {
+                    let b = batcher.clone();
+                    s.spawn(move || b.generate(q.clone(), 80).unwrap().tokens)
+                })
+                .collect();
+            std::iter::once(first)
+                .chain(rest)
+                .map(|h| h.join().unwrap())
+                .collect()
+        });
+        assert_eq!(&answers, alone, "{lanes} lanes");
+        (batcher.peak_running(), batcher.counts())
+    };
+    // One lane: the three wait for it and then run as one batch.
+    assert_eq!(run(1), (1, (4, 2)));
+    // Lanes enough for all: the latecomers do not wait for the first batch.
+    assert!(run(4).0 > 1);
+}

@@ -26,6 +26,7 @@ pub struct Batcher {
     model: Arc<PrismaticVla>,
     max_batch: usize,
     wait: Duration,
+    lanes: usize,
     state: Mutex<State>,
     changed: Condvar,
 }
@@ -38,6 +39,9 @@ struct State {
     /// Requests run so far and the batches they ran in (for the manifest and tests).
     requests: u64,
     batches: u64,
+    /// Batches running now, and the most that ever ran at once.
+    running: usize,
+    peak_running: usize,
 }
 
 struct Pending {
@@ -51,13 +55,36 @@ impl Batcher {
     /// A batcher over `model` running up to `max_batch` requests at once, each waiting at most
     /// `wait` for company.
     pub fn new(model: Arc<PrismaticVla>, max_batch: usize, wait: Duration) -> Self {
+        // A GPU runs one batch at a time best; the CPU one per core.
+        let lanes = if model.device().is_cpu() {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            1
+        };
         Batcher {
             model,
             max_batch: max_batch.max(1),
             wait,
+            lanes,
             state: Mutex::new(State::default()),
             changed: Condvar::new(),
         }
+    }
+
+    /// This batcher with at most `lanes` batches running at once (at least 1).
+    pub fn with_lanes(mut self, lanes: usize) -> Self {
+        self.lanes = lanes.max(1);
+        self
+    }
+
+    /// The most batches that run at once.
+    pub fn lanes(&self) -> usize {
+        self.lanes
+    }
+
+    /// The most batches that have run at once so far (for tests).
+    pub fn peak_running(&self) -> usize {
+        self.lock().map(|s| s.peak_running).unwrap_or(0)
     }
 
     /// The model the batches run on.
@@ -108,6 +135,14 @@ impl Batcher {
                     .map_err(|_| ModelError::Batch("the batcher's lock is poisoned".into()))?;
                 continue;
             };
+            if st.running >= self.lanes {
+                // Every lane is busy: gather until one frees.
+                st = self
+                    .changed
+                    .wait(st)
+                    .map_err(|_| ModelError::Batch("the batcher's lock is poisoned".into()))?;
+                continue;
+            }
             let company = st.pending.iter().filter(|p| p.max_new == max_new).count();
             let waited = since.elapsed();
             if company < self.max_batch && waited < self.wait {
@@ -135,11 +170,14 @@ impl Batcher {
                 }
             }
             st.pending = rest;
+            st.running += 1;
+            st.peak_running = st.peak_running.max(st.running);
             drop(st);
             let ids: Vec<u64> = taken.iter().map(|p| p.id).collect();
             let requests: Vec<GenerationRequest> = taken.into_iter().map(|p| p.request).collect();
             let result = self.model.generate_batch(&requests, max_new);
             st = self.lock()?;
+            st.running -= 1;
             st.requests += ids.len() as u64;
             st.batches += 1;
             match result {
