@@ -8,7 +8,9 @@
 //! - `small_vla/*`: one control step of a trained `ecot` checkpoint (SINKBENCH_CHECKPOINT,
 //!   default checkpoints/ecot-small-s0) on the first frame of data/robot: the whole chain
 //!   every step; with ECoT's reasoning freezing (a whole chain every 5 steps, the rest primed
-//!   with its high-level part), per step; and 8 trials' steps as one batch, per batch.
+//!   with its high-level part), per step; 8 trials' steps as one batch, per batch; and 8
+//!   trials of 8 instructions (so 8 prompt lengths) with freezing, as evaluations run them,
+//!   per 5 batches. The dataset is SINKBENCH_DATA (default data/robot).
 
 /// The allocator of the `sinkbench` binary, so the bench times what `sinkbench train` runs.
 #[cfg(not(target_env = "msvc"))]
@@ -98,7 +100,9 @@ fn inference(c: &mut Criterion) {
         .unwrap_or_else(|| root.join("checkpoints/ecot-small-s0"));
     // This group times a trained model on a real frame: without them (a fresh clone, or
     // `cargo test --all-targets`) it says what is missing and times nothing.
-    let data = root.join("data/robot");
+    let data = std::env::var_os("SINKBENCH_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("data/robot"));
     let (model, ds) = match (PrismaticVla::load(&dir, &Device::Cpu), Dataset::open(&data)) {
         (Ok(m), Ok(d)) => (Arc::new(m), d),
         (m, d) => {
@@ -135,15 +139,16 @@ fn inference(c: &mut Criterion) {
         control_hz: 5.0,
         plan: None,
     };
-    let policy = |freeze: Option<u32>| {
+    let policy_for = |freeze: Option<u32>, episode: &EpisodeInfo| {
         let options = VlaOptions {
             freeze_every: freeze,
             ..VlaOptions::default()
         };
         let mut p = VlaPolicy::new(model.clone(), Preset::Ecot, options, "bench".into()).unwrap();
-        p.reset(&episode).unwrap();
+        p.reset(episode).unwrap();
         p
     };
+    let policy = |freeze: Option<u32>| policy_for(freeze, &episode);
     let mut full = policy(None);
     let tokens = full.act(&obs).unwrap().info["tokens"].clone();
     eprintln!("small ecot: {tokens} tokens per whole chain and action");
@@ -170,6 +175,51 @@ fn inference(c: &mut Criterion) {
                     s.spawn(move || p.act(obs).unwrap());
                 }
             })
+        })
+    });
+    // Eight trials of eight instructions, each on its episode's first frame.
+    let mut trials: Vec<(VlaPolicy, Observation)> = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    let batcher = Arc::new(Batcher::new(model.clone(), 8, Duration::from_millis(50)));
+    for meta in &ds.episodes {
+        if trials.len() == 8 {
+            break;
+        }
+        if !seen.insert(meta.tasks.clone()) {
+            continue;
+        }
+        let f = ds
+            .episode(meta.episode_index)
+            .unwrap()
+            .frames
+            .swap_remove(0);
+        let img = image::load_from_memory(&f.image_png).unwrap().to_rgb8();
+        let (width, height) = img.dimensions();
+        let obs = Observation::from_camera(
+            0,
+            &f.instruction,
+            CameraImage {
+                name: "primary".into(),
+                width,
+                height,
+                rgb: img.into_raw(),
+            },
+        );
+        let ep = EpisodeInfo {
+            instruction: f.instruction.clone(),
+            ..episode.clone()
+        };
+        trials.push((policy_for(Some(5), &ep).batched(batcher.clone()), obs));
+    }
+    group.bench_function("act_ecot_8_instructions_freeze5_per_5_batches", |b| {
+        b.iter(|| {
+            for _ in 0..5 {
+                std::thread::scope(|s| {
+                    for (p, obs) in trials.iter_mut() {
+                        s.spawn(move || p.act(obs).unwrap());
+                    }
+                })
+            }
         })
     });
     group.finish();
