@@ -178,9 +178,10 @@ impl Llama {
 
     /// One decoding step of `B` sequences at different positions: `embeds` `[B, 1, hidden]`,
     /// row `i` after `caches[i]`'s positions; returns `[B, vocab]` in f32. The norms, the
-    /// projections and the MLP run on all rows at once; each row's attention runs on its own
-    /// cache, so each row's logits are bit for bit those of [`Llama::forward_batch`] on that
-    /// row alone (on the CPU, whose matrix products are row-independent). This is what lets
+    /// projections and the MLP run on all rows at once; the attention runs once per group of
+    /// rows at one position, on their caches, so each row's logits are bit for bit those of
+    /// [`Llama::forward_batch`] on that row alone (on the CPU, whose matrix products are
+    /// row-independent). This is what lets
     /// trials whose prompts differ in length share a batch.
     pub fn forward_ragged(&self, embeds: &Tensor, caches: &mut [&mut KvCache]) -> Result<Tensor> {
         let (b, t, h) = embeds.dims3()?;
@@ -201,23 +202,47 @@ impl Llama {
             }
             tables.push((self.cos.narrow(0, c.len, 1)?, self.sin.narrow(0, c.len, 1)?));
         }
+        // Rows at one position attend as one batch (fewer ops, the same bits).
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (i, c) in caches.iter().enumerate() {
+            match groups.iter_mut().find(|g| caches[g[0]].len == c.len) {
+                Some(g) => g.push(i),
+                None => groups.push(vec![i]),
+            }
+        }
         let mut x = embeds.clone();
         for (l, layer) in self.layers.iter().enumerate() {
             let (q, k, v) = self.project(layer, &self.kernels.rms_norm(&layer.input_norm, &x)?)?;
-            let mut rows = Vec::with_capacity(b);
-            for (i, cache) in caches.iter_mut().enumerate() {
-                let (cos, sin) = &tables[i];
-                let row = |y: &Tensor| -> Result<Tensor> { Ok(y.narrow(0, i, 1)?.contiguous()?) };
-                rows.push(self.attend(
-                    row(&q)?,
-                    row(&k)?,
-                    row(&v)?,
-                    cos,
-                    sin,
-                    None,
-                    &mut cache.layers[l],
-                )?);
+            let mut rows: Vec<Option<Tensor>> = vec![None; b];
+            for g in &groups {
+                let pick = |y: &Tensor| -> Result<Tensor> {
+                    let parts = g
+                        .iter()
+                        .map(|&i| y.narrow(0, i, 1))
+                        .collect::<candle_core::Result<Vec<_>>>()?;
+                    Ok(Tensor::cat(&parts, 0)?.contiguous()?)
+                };
+                let cached: Option<Vec<&(Tensor, Tensor)>> =
+                    g.iter().map(|&i| caches[i].layers[l].as_ref()).collect();
+                let mut slot = match cached {
+                    Some(kv) => {
+                        let ks: Vec<&Tensor> = kv.iter().map(|(k, _)| k).collect();
+                        let vs: Vec<&Tensor> = kv.iter().map(|(_, v)| v).collect();
+                        Some((Tensor::cat(&ks, 0)?, Tensor::cat(&vs, 0)?))
+                    }
+                    None => None,
+                };
+                let (cos, sin) = &tables[g[0]];
+                let out =
+                    self.attend(pick(&q)?, pick(&k)?, pick(&v)?, cos, sin, None, &mut slot)?;
+                let (nk, nv) =
+                    slot.ok_or_else(|| ModelError::Batch("attention kept no cache".into()))?;
+                for (j, &i) in g.iter().enumerate() {
+                    caches[i].layers[l] = Some((nk.narrow(0, j, 1)?, nv.narrow(0, j, 1)?));
+                    rows[i] = Some(out.narrow(0, j, 1)?);
+                }
             }
+            let rows: Vec<Tensor> = rows.into_iter().flatten().collect();
             let out = Tensor::cat(&rows, 0)?.transpose(1, 2)?.reshape((b, 1, h))?;
             x = (x + layer.attn.o.forward(&out)?)?;
             x = (&x + self.mlp(layer, &x)?)?;
