@@ -18,6 +18,9 @@ pub enum ModelSize {
     Tiny,
     /// The experiment's size: trains in tens of minutes on two cores.
     Small,
+    /// `small` with 8-pixel patches: 14x14 patches of the 112-pixel image instead of 8x8, so
+    /// that a patch covers 18 camera pixels instead of 32 (slower: a longer sequence).
+    SmallP8,
 }
 
 /// Everything a size fixes.
@@ -41,6 +44,7 @@ impl ModelSize {
         match self {
             ModelSize::Tiny => "tiny",
             ModelSize::Small => "small",
+            ModelSize::SmallP8 => "small-p8",
         }
     }
 
@@ -60,6 +64,10 @@ impl ModelSize {
                 vit: (96, 3, 4, 192),
                 llm: (192, 3, 4, 512),
                 context: 512,
+            },
+            ModelSize::SmallP8 => SizeSpec {
+                patch: 8,
+                ..ModelSize::Small.spec()
             },
         }
     }
@@ -137,5 +145,51 @@ impl SizeSpec {
             ..base.clone()
         };
         vec![base, siglip]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::vocab::VocabBuilder;
+    use candle_core::{DType, Device};
+    use sinkbench_policies::prismatic::init::param_specs;
+    use sinkbench_policies::prismatic::weights::Weights;
+    use sinkbench_policies::prismatic::{Kernels, PrismaticVla};
+
+    /// The patches the language model sees from a 256x256 camera image, for a fresh model of
+    /// this size.
+    fn patches(size: ModelSize) -> Vec<usize> {
+        let spec = size.spec();
+        let mut vb = VocabBuilder::default();
+        vb.add("a chain").unwrap();
+        let (tokenizer, _) = vb.build().unwrap();
+        let config = spec.config(100).unwrap();
+        let params = crate::train::params::Params::init(
+            &param_specs(&config, &spec.vits()),
+            0,
+            &Device::Cpu,
+        )
+        .unwrap();
+        let weights = Weights::from_tensors(params.tensors(), &Device::Cpu, DType::F32);
+        let m = PrismaticVla::from_weights(
+            std::path::Path::new("size-test"),
+            config,
+            &weights,
+            tokenizer,
+            Kernels::Fused,
+        )
+        .unwrap();
+        let px = m.pixel_values(&vec![128; 256 * 256 * 3], 256, 256).unwrap();
+        m.projected_patches(&px).unwrap().dims().to_vec()
+    }
+
+    #[test]
+    fn eight_pixel_patches_give_the_small_model_196_patches_of_the_same_width() {
+        assert_eq!(patches(ModelSize::Small), [1, 64, 192]);
+        assert_eq!(patches(ModelSize::SmallP8), [1, 196, 192]);
+        assert_eq!(ModelSize::SmallP8.name(), "small-p8");
+        // Room after the patches for a prompt and a whole chain (about 180 ids).
+        assert!(ModelSize::SmallP8.spec().context > 196 + 250);
     }
 }
