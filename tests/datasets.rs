@@ -31,6 +31,17 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
     }
 }
 
+/// One robot episode of picking up the carrot, without tracking noise: the recorded states
+/// are the arm's own.
+fn one_untracked_carrot() -> CollectOptions {
+    CollectOptions {
+        episodes_per_task: 1,
+        track_noise_m: 0.0,
+        track_noise_px: 0.0,
+        ..options(EmbodimentKind::Robot, &["train_pick_up_carrot"])
+    }
+}
+
 fn out(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sinkbench-datasets-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -224,11 +235,7 @@ fn a_task_given_its_own_count_gets_that_many_episodes() {
 
 #[test]
 fn action_noise_is_executed_and_the_labels_stay_the_experts() {
-    let mut opts = options(EmbodimentKind::Robot, &["train_pick_up_carrot"]);
-    opts.episodes_per_task = 1;
-    // No tracking noise: the recorded states are the arm's own.
-    opts.track_noise_m = 0.0;
-    opts.track_noise_px = 0.0;
+    let mut opts = one_untracked_carrot();
     let clean_dir = out("noise-clean");
     collect(&opts, assets(), 2, None, &clean_dir).unwrap();
     opts.action_noise = 0.004;
@@ -279,10 +286,7 @@ fn action_noise_is_executed_and_the_labels_stay_the_experts() {
 
 #[test]
 fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
-    let mut opts = options(EmbodimentKind::Robot, &["train_pick_up_carrot"]);
-    opts.episodes_per_task = 1;
-    opts.track_noise_m = 0.0;
-    opts.track_noise_px = 0.0;
+    let mut opts = one_untracked_carrot();
     let plain_dir = out("miss-plain");
     collect(&opts, assets(), 2, None, &plain_dir).unwrap();
     opts.deliberate_miss = 1.0;

@@ -26,6 +26,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sinkbench_bench::dataset::read::Dataset;
+use sinkbench_bench::dataset::FrameRow;
 use sinkbench_bench::train::batch::{forward, Example};
 use sinkbench_bench::train::optim::AdamW;
 use sinkbench_bench::train::params::Params;
@@ -118,18 +119,7 @@ fn inference(c: &mut Criterion) {
     };
     let ep = ds.episode(0).unwrap();
     let frame = &ep.frames[0];
-    let img = image::load_from_memory(&frame.image_png).unwrap().to_rgb8();
-    let (width, height) = img.dimensions();
-    let obs = Observation::from_camera(
-        0,
-        &frame.instruction,
-        CameraImage {
-            name: "primary".into(),
-            width,
-            height,
-            rgb: img.into_raw(),
-        },
-    );
+    let obs = observation(frame);
     let episode = EpisodeInfo {
         task: "bench".into(),
         instruction: frame.instruction.clone(),
@@ -193,18 +183,7 @@ fn inference(c: &mut Criterion) {
             .unwrap()
             .frames
             .swap_remove(0);
-        let img = image::load_from_memory(&f.image_png).unwrap().to_rgb8();
-        let (width, height) = img.dimensions();
-        let obs = Observation::from_camera(
-            0,
-            &f.instruction,
-            CameraImage {
-                name: "primary".into(),
-                width,
-                height,
-                rgb: img.into_raw(),
-            },
-        );
+        let obs = observation(&f);
         let ep = EpisodeInfo {
             instruction: f.instruction.clone(),
             ..episode.clone()
@@ -223,6 +202,22 @@ fn inference(c: &mut Criterion) {
         })
     });
     group.finish();
+}
+
+/// The first step's observation of a recorded frame: its image and instruction.
+fn observation(frame: &FrameRow) -> Observation {
+    let img = image::load_from_memory(&frame.image_png).unwrap().to_rgb8();
+    let (width, height) = img.dimensions();
+    Observation::from_camera(
+        0,
+        &frame.instruction,
+        CameraImage {
+            name: "primary".into(),
+            width,
+            height,
+            rgb: img.into_raw(),
+        },
+    )
 }
 
 criterion_group!(benches, train_step, inference);

@@ -61,16 +61,6 @@ fn bench(c: &mut Criterion) {
             ids: ids.clone(),
         })
         .collect();
-    group.bench_function("four_ecot_one_by_one", |b| {
-        b.iter(|| {
-            for r in &requests {
-                model.generate(&r.pixels, &r.ids, 64).unwrap();
-            }
-        })
-    });
-    group.bench_function("four_ecot_as_one_batch", |b| {
-        b.iter(|| model.generate_batch(&requests, 64).unwrap())
-    });
     let mixed: Vec<GenerationRequest> = [
         "put the carrot on the plate",
         "pick up the spoon",
@@ -83,16 +73,18 @@ fn bench(c: &mut Criterion) {
         ids: model.prompt_ids(&Preset::Ecot.prompt(i)).unwrap(),
     })
     .collect();
-    group.bench_function("four_ecot_lengths_one_by_one", |b| {
-        b.iter(|| {
-            for r in &mixed {
-                model.generate(&r.pixels, &r.ids, 64).unwrap();
-            }
-        })
-    });
-    group.bench_function("four_ecot_lengths_as_one_batch", |b| {
-        b.iter(|| model.generate_batch(&mixed, 64).unwrap())
-    });
+    for (name, batch) in [("four_ecot", &requests), ("four_ecot_lengths", &mixed)] {
+        group.bench_function(format!("{name}_one_by_one"), |b| {
+            b.iter(|| {
+                for r in batch {
+                    model.generate(&r.pixels, &r.ids, 64).unwrap();
+                }
+            })
+        });
+        group.bench_function(format!("{name}_as_one_batch"), |b| {
+            b.iter(|| model.generate_batch(batch, 64).unwrap())
+        });
+    }
     group.finish();
 }
 

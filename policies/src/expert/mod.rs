@@ -77,11 +77,6 @@ impl ExpertPolicy {
         self
     }
 
-    /// This episode's deliberate miss, if it has one.
-    pub fn miss(&self) -> Option<motion::Miss> {
-        self.miss
-    }
-
     /// The miss of the episode with this trial seed, with chance `rate`: the fingers close
     /// up to [`MISS_ASIDE`] beside the grasp and [`MISS_ABOVE_TOP`] over the toy.
     fn draw_miss(rate: f64, trial_seed: u64) -> Option<motion::Miss> {
@@ -342,7 +337,8 @@ impl Policy for ExpertPolicy {
             step.info
                 .insert("stage".into(), serde_json::json!(format!("{stage:?}")));
         }
-        if let Some(pp) = self.current.as_ref().filter(|_| self.index == 0) {
+        // Only the first move's plan has a miss (`next_action`), so only it can flag one.
+        if let Some(pp) = &self.current {
             if pp.missing() {
                 step.info.insert(DELIBERATE_MISS_KEY.into(), true.into());
             }

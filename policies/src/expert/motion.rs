@@ -633,7 +633,7 @@ impl PickPlace {
                     self.grasp_z
                 };
                 let (mut x, mut y, mut z_world) = (point_world.x, point_world.y, z_world);
-                if let (Some(m), true) = (self.p.miss, self.missing()) {
+                if let Some(m) = self.p.miss.filter(|_| self.missing()) {
                     x += m.aside[0];
                     y += m.aside[1];
                     if self.stage == Stage::Descend {

@@ -167,6 +167,11 @@ impl Llama {
     /// positions and returns each sequence's last-position logits, `[B, vocab]` in f32.
     pub fn forward_batch(&self, embeds: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
         let x = self.hidden_states(embeds, cache)?;
+        self.last_logits(&x)
+    }
+
+    /// The logits `[B, vocab]` (f32) of the last position of the decoder's output `x`.
+    fn last_logits(&self, x: &Tensor) -> Result<Tensor> {
         let t = x.dim(1)?;
         let last = self.kernels.rms_norm(&self.norm, &x.narrow(1, t - 1, 1)?)?;
         Ok(self
@@ -181,8 +186,8 @@ impl Llama {
     /// projections and the MLP run on all rows at once; the attention runs once per group of
     /// rows at one position, on their caches, so each row's logits are bit for bit those of
     /// [`Llama::forward_batch`] on that row alone (on the CPU, whose matrix products are
-    /// row-independent). This is what lets
-    /// trials whose prompts differ in length share a batch.
+    /// row-independent). This is what lets trials whose prompts differ in length share a
+    /// batch.
     pub fn forward_ragged(&self, embeds: &Tensor, caches: &mut [&mut KvCache]) -> Result<Tensor> {
         let (b, t, h) = embeds.dims3()?;
         if t != 1 || b != caches.len() {
@@ -250,12 +255,7 @@ impl Llama {
         for c in caches.iter_mut() {
             c.len += 1;
         }
-        let last = self.kernels.rms_norm(&self.norm, &x)?;
-        Ok(self
-            .lm_head
-            .forward(&last)?
-            .squeeze(1)?
-            .to_dtype(DType::F32)?)
+        self.last_logits(&x)
     }
 
     /// The logits `[B, T, vocab]` of every position of `[B, T, hidden]` embeddings seen from

@@ -283,7 +283,11 @@ impl PrismaticVla {
 
     /// Greedy decoding of up to `max_new` tokens after the prompt, stopping at EOS.
     pub fn generate(&self, pixels: &[Tensor], ids: &[u32], max_new: usize) -> Result<Generation> {
-        self.generate_rows(&[(pixels, ids)], max_new)?
+        let request = GenerationRequest {
+            pixels: pixels.to_vec(),
+            ids: ids.to_vec(),
+        };
+        self.generate_batch(std::slice::from_ref(&request), max_new)?
             .pop()
             .ok_or_else(|| ModelError::Batch("a request got no generation".into()))
     }
@@ -303,8 +307,7 @@ impl PrismaticVla {
     ) -> Result<Vec<Generation>> {
         let n = requests.len();
         let t0 = Instant::now();
-        let mut logits: Vec<Option<Tensor>> = vec![None; n];
-        let mut caches: Vec<Option<KvCache>> = (0..n).map(|_| None).collect();
+        let mut prefilled: Vec<Option<(Tensor, KvCache)>> = (0..n).map(|_| None).collect();
         let mut lengths: Vec<usize> = requests.iter().map(|r| r.ids.len()).collect();
         lengths.sort_unstable();
         lengths.dedup();
@@ -317,18 +320,15 @@ impl PrismaticVla {
                 .unzip();
             let (l, cache) = self.prefill_rows(&rows)?;
             for (j, (k, c)) in indices.iter().zip(cache.into_rows(rows.len())?).enumerate() {
-                logits[*k] = Some(l.narrow(0, j, 1)?);
-                caches[*k] = Some(c);
+                prefilled[*k] = Some((l.narrow(0, j, 1)?, c));
             }
         }
-        let mut logits: Vec<Tensor> = logits
+        let (mut logits, mut caches): (Vec<Tensor>, Vec<KvCache>) = prefilled
             .into_iter()
-            .map(|l| l.ok_or_else(|| ModelError::Batch("a request got no prefill".into())))
-            .collect::<Result<_>>()?;
-        let mut caches: Vec<KvCache> = caches
+            .map(|p| p.ok_or_else(|| ModelError::Batch("a request got no prefill".into())))
+            .collect::<Result<Vec<_>>>()?
             .into_iter()
-            .map(|c| c.ok_or_else(|| ModelError::Batch("a request got no cache".into())))
-            .collect::<Result<_>>()?;
+            .unzip();
         let prefill_s = t0.elapsed().as_secs_f64();
         let eos = self.llm.config.eos_token_id;
         // Each token after the first takes one more position: stop at the context's end.
@@ -382,49 +382,6 @@ impl PrismaticVla {
                 prefill_s,
                 decode_s,
                 batch: n,
-            })
-            .collect())
-    }
-
-    /// Greedy decoding of rows with prompts of one length, as one batch.
-    fn generate_rows(&self, rows: &[Row<'_>], max_new: usize) -> Result<Vec<Generation>> {
-        let eos = self.llm.config.eos_token_id;
-        let t0 = Instant::now();
-        let (mut logits, mut cache) = self.prefill_rows(rows)?;
-        let prefill_s = t0.elapsed().as_secs_f64();
-        // Each token after the first takes one more position: stop at the context's end.
-        let room = (self.llm.config.max_position_embeddings + 1).saturating_sub(cache.len());
-        let max_new = max_new.min(room);
-        let t1 = Instant::now();
-        let mut tokens: Vec<Vec<u32>> = vec![Vec::new(); rows.len()];
-        let mut done = vec![max_new == 0; rows.len()];
-        while done.iter().any(|d| !d) {
-            let next = logits.argmax(1)?.to_vec1::<u32>()?;
-            for (k, &t) in next.iter().enumerate() {
-                if !done[k] {
-                    tokens[k].push(t);
-                    done[k] = t == eos || tokens[k].len() == max_new;
-                }
-            }
-            if done.iter().all(|d| *d) {
-                break;
-            }
-            let feed: Vec<[u32; 1]> = next.iter().map(|&t| [t]).collect();
-            let feed: Vec<&[u32]> = feed.iter().map(|t| t.as_slice()).collect();
-            logits = self
-                .llm
-                .forward_batch(&self.llm.embed_batch(&feed)?, &mut cache)?;
-        }
-        let decode_s = t1.elapsed().as_secs_f64();
-        Ok(rows
-            .iter()
-            .zip(tokens)
-            .map(|((_, ids), tokens)| Generation {
-                prompt_ids: ids.to_vec(),
-                tokens,
-                prefill_s,
-                decode_s,
-                batch: rows.len(),
             })
             .collect())
     }
