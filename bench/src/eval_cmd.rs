@@ -221,7 +221,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             },
             ..Default::default()
         },
-        args: std::env::args().collect(),
+        args: sinkbench_bench::results::manifest::command_line(),
     };
     let report = evaluate(&opts, &spec, &assets)?;
     print!("{}", std::fs::read_to_string(out.join("summary.md"))?);

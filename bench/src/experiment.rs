@@ -415,7 +415,7 @@ fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets
             keep_steps: false,
             ..TrialConfig::default()
         },
-        args: std::env::args().collect(),
+        args: crate::results::manifest::command_line(),
     };
     evaluate(&e, &spec, assets)?;
     Ok(())

@@ -49,6 +49,20 @@ pub struct Manifest {
     pub failed: usize,
 }
 
+/// The command line as a manifest records it: the program by its file name, so that a
+/// committed manifest names no folder of the machine that ran it.
+pub fn command_line() -> Vec<String> {
+    let mut args: Vec<String> = std::env::args().collect();
+    if let Some(name) = args
+        .first()
+        .and_then(|p| Path::new(p).file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+    {
+        args[0] = name;
+    }
+    args
+}
+
 /// A task of the run.
 #[derive(Clone, Debug, Serialize)]
 pub struct TaskEntry {
@@ -177,4 +191,24 @@ fn recorded_path(path: &std::path::Path) -> std::path::PathBuf {
         .ok()
         .and_then(|d| abs.strip_prefix(d).ok().map(std::path::Path::to_path_buf))
         .unwrap_or(abs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_command_line_names_the_program_without_its_folder() {
+        let args = command_line();
+        let full = std::env::args().next().unwrap();
+        assert!(
+            full.contains('/'),
+            "a test binary runs from its folder: {full}"
+        );
+        assert_eq!(
+            Path::new(&full).file_name().unwrap().to_str().unwrap(),
+            args[0]
+        );
+        assert_eq!(args[1..], std::env::args().collect::<Vec<_>>()[1..]);
+    }
 }
