@@ -48,6 +48,11 @@ fn options(dir: &std::path::Path) -> ExperimentOptions {
             eval_tasks: vec!["put_bottle_on_plate".into()],
             factors: vec![2.0],
         }),
+        chain: Some(
+            ["task", "subtask", "move", "gripper"]
+                .map(String::from)
+                .to_vec(),
+        ),
     }
 }
 
@@ -117,6 +122,13 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             (Some(true), Some(true)),
             "{arm}"
         );
+        // The reasoning arms train on the plan's shorter chain; openvla writes none.
+        let chain = o["chain"].as_array().map(|v| v.len());
+        if arm.starts_with("openvla") {
+            assert_eq!(chain, None, "{arm}");
+        } else {
+            assert_eq!(chain, Some(4), "{arm}");
+        }
     }
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     for arm in &arms {

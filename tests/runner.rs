@@ -780,9 +780,20 @@ fn a_folder_another_run_is_writing_is_refused_and_left_alone() {
     );
     assert!(e.contains("in use") && e.contains("hint"), "{e}");
     assert!(!out.join("trials.csv").exists(), "nothing was written");
-    // Once it is done, the folder is free.
+    // Once it is done, the folder is free. The lock goes with the last descriptor of its
+    // open file: a child that another test's thread is starting at this instant holds a copy
+    // until its exec closes it, so the folder may take a moment to come free.
     drop(held);
-    let r = evaluate(&options(out.clone(), 1, 1), &scripted, assets()).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let r = loop {
+        match evaluate(&options(out.clone(), 1, 1), &scripted, assets()) {
+            Ok(r) => break r,
+            Err(e) if Instant::now() < deadline && format!("{e:#}").contains("in use") => {
+                std::thread::sleep(Duration::from_millis(50))
+            }
+            Err(e) => panic!("the folder stays locked after its holder let go: {e:#}"),
+        }
+    };
     assert!(!r.rows.is_empty());
     let _ = std::fs::remove_dir_all(&out);
 }

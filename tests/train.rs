@@ -1085,3 +1085,103 @@ fn a_folder_another_run_is_training_into_is_refused() {
     assert!(!out.join("config.json").exists(), "nothing was written");
     drop(held);
 }
+
+#[test]
+fn a_short_chain_trains_on_its_tags_alone_and_is_scored_on_them() {
+    let mut o = tiny(Recipe::Ecot, 20);
+    o.chain = Some(
+        ["task", "subtask", "move", "gripper"]
+            .map(String::from)
+            .to_vec(),
+    );
+    let out = scratch("short-chain");
+    train(&o, &out, &Device::Cpu, false, None).expect("trains");
+
+    // The checkpoint says which tags it writes; the released format's have no such key.
+    let config = VlaConfig::load(&out).unwrap();
+    assert_eq!(
+        config.chain_tags().unwrap().names(),
+        ["task", "subtask", "move", "gripper"]
+    );
+    assert!(VlaConfig::load(trained())
+        .unwrap()
+        .chain_tags()
+        .unwrap()
+        .is_full());
+
+    // The tokenizer is built from the shortened chains: the dropped tags' words are not in it,
+    // the kept ones are, and every kept frame's chain tokenizes without <unk>.
+    let tok = Tokenizer::from_file(out.join("tokenizer.json")).unwrap();
+    let full = Tokenizer::from_file(trained().join("tokenizer.json")).unwrap();
+    for word in [" PLAN", " REASONING", " VISIBLE", " OBJECTS"] {
+        assert!(
+            tok.token_to_id(word).is_none(),
+            "{word:?} is in the vocabulary"
+        );
+        assert!(
+            full.token_to_id(word).is_some(),
+            "{word:?} is in the full one"
+        );
+    }
+    for word in [" SUBTASK", " MOVE", " GRIPPER", " POSITION"] {
+        assert!(tok.token_to_id(word).is_some(), "{word:?}");
+    }
+    let (robot, _) = datasets();
+    let (_, frames) = data::load(robot, 8, &Selection::default()).unwrap();
+    let tags = config.chain_tags().unwrap();
+    for f in &frames {
+        let short = tags.shorten(&f.chain).unwrap();
+        let ids = tok
+            .encode(short.as_str(), false)
+            .unwrap()
+            .get_ids()
+            .to_vec();
+        assert!(!ids.contains(&0), "{short:?} has an <unk>");
+    }
+
+    // Evaluation scores it on its own tags: no box scores for a chain without VISIBLE
+    // OBJECTS, where the full-chain checkpoint's missing boxes count as missed objects.
+    let eval = |ckpt: &Path, name: &str| {
+        let dir = scratch(name);
+        let status = Command::new(env!("CARGO_BIN_EXE_sinkbench"))
+            .args(["eval", "--policy", "ecot", "--checkpoint"])
+            .arg(ckpt)
+            .args(["--suite"])
+            .arg(root().join("tasks/train/robot.yaml"))
+            .args(["--task", TASK_ROBOT, "--trials", "1", "--seed", "7"])
+            .args(["--max-new-tokens", "24", "--jobs", "1", "--out"])
+            .arg(&dir)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let mut r = csv::Reader::from_path(dir.join("trials.csv")).unwrap();
+        let headers = r.headers().unwrap().clone();
+        let row = r.records().next().unwrap().unwrap();
+        let at = |n: &str| row[headers.iter().position(|h| h == n).unwrap()].to_string();
+        (at("box_recall"), at("move_agreement"))
+    };
+    let (short_recall, short_move) = eval(&out, "short-chain-eval");
+    assert_eq!(short_recall, "", "no box scores for a chain without boxes");
+    assert!(
+        !short_move.is_empty(),
+        "MOVE is one of its tags, so it is scored"
+    );
+    let (full_recall, _) = eval(trained(), "full-chain-eval");
+    assert!(!full_recall.is_empty(), "a full chain's boxes are scored");
+
+    // What cannot be trained on a shorter chain is refused, naming why.
+    let refused = |o: TrainOptions, name: &str| {
+        train(&o, &scratch(name), &Device::Cpu, false, None)
+            .unwrap_err()
+            .to_string()
+    };
+    let mut o = tiny(Recipe::Openvla, 1);
+    o.chain = Some(vec!["task".into(), "move".into()]);
+    assert!(refused(o, "chain-openvla").contains("drop --chain"));
+    let mut o = tiny(Recipe::EcotGt, 1);
+    o.chain = Some(vec!["task".into(), "move".into()]);
+    assert!(refused(o, "chain-ecot-gt").contains("must keep `gripper`"));
+    let mut o = tiny(Recipe::Ecot, 1);
+    o.chain = Some(vec!["move".into()]);
+    assert!(refused(o, "chain-no-task").contains("must keep `task`"));
+}

@@ -68,6 +68,10 @@ impl<P: Policy> Policy for NoisyDemonstrator<P> {
         self.inner.reasons()
     }
 
+    fn chain_tags(&self) -> sinkbench_policies::ecot::ChainTags {
+        self.inner.chain_tags()
+    }
+
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<()> {
         // Its own stream per trial, apart from the layout's: "dart".
         self.rng = ChaCha8Rng::seed_from_u64(episode.trial_seed ^ 0x6461_7274);

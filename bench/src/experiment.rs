@@ -79,6 +79,9 @@ pub struct ExperimentOptions {
     pub device: String,
     /// The data-scaling study (the paper's Table II), when run.
     pub scaling: Option<Scaling>,
+    /// The reasoning arms' chain, when shorter than ECoT's eight tags (`train --chain`):
+    /// fewer tokens to train and to generate at every step.
+    pub chain: Option<Vec<String>>,
 }
 
 /// The data-scaling study: `ecot-gt` and `rad` (first seed) trained again with more human
@@ -372,6 +375,9 @@ fn train_arm(
     // the prompt.
     t.drop_noops = true;
     t.gripper_in_prompt = true;
+    if arm.recipe.reasons() {
+        t.chain = opts.chain.clone();
+    }
     t.steps = opts.steps;
     t.batch = opts.batch;
     t.eval_every = (opts.steps / 9).max(1);

@@ -6,6 +6,7 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use sinkbench_bench::experiment::{run, ExperimentOptions, Scaling};
 use sinkbench_bench::train::ModelSize;
+use sinkbench_policies::ecot::ChainTags;
 use sinkbench_sim::assets::SimAssets;
 use sinkbench_tasks::spec::Axis;
 
@@ -84,6 +85,10 @@ pub struct RadArgs {
     /// II): ecot-gt and rad retrained with that many times its human videos; `none` skips it.
     #[arg(long, value_delimiter = ',', default_value = "2.5,6")]
     pub scaling: Vec<String>,
+    /// The reasoning arms' chain (`train --chain`): the tags kept, or `full` for ECoT's
+    /// eight.
+    #[arg(long, value_parser = crate::train_cmd::parse_chain_tags, default_value = "full")]
+    pub chain: ChainTags,
 }
 
 /// Runs `sinkbench experiment`.
@@ -118,6 +123,7 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         jobs: a.jobs,
         device: a.device.clone(),
         scaling: scaling(&a.scaling)?,
+        chain: a.chain.recorded(),
     };
     run(&opts, &SimAssets::load_default()?, true)?;
     eprintln!("wrote {}", opts.out.join("report.md").display());

@@ -7,6 +7,7 @@ use clap::Args;
 use sinkbench_bench::policy_spec::model_device;
 use sinkbench_bench::train::data::EpisodeCap;
 use sinkbench_bench::train::{train, ModelSize, OptimSettings, Recipe, TrainOptions};
+use sinkbench_policies::ecot::ChainTags;
 use sinkbench_tasks::spec::Axis;
 
 /// `sinkbench train` options.
@@ -67,6 +68,12 @@ pub struct TrainArgs {
     /// model can tell shut fingers from open ones.
     #[arg(long)]
     pub gripper_in_prompt: bool,
+    /// Train on a shorter chain: the tags kept, comma-separated, from `task`, `plan`,
+    /// `objects`, `subtask-reasoning`, `subtask`, `move-reasoning`, `move`, `gripper` (`task`
+    /// always; `full`, the default, keeps all eight). Fewer tokens to learn and to generate
+    /// at every step; the checkpoint records the tags, and its parse rate is scored on them.
+    #[arg(long, value_parser = parse_chain_tags, default_value = "full")]
+    pub chain: ChainTags,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
     #[arg(long, default_value_t = 0)]
@@ -135,6 +142,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.action_weight = a.action_weight;
     opts.drop_noops = a.drop_noops;
     opts.gripper_in_prompt = a.gripper_in_prompt;
+    opts.chain = a.chain.recorded();
     opts.init = a.init.clone();
     opts.human_caps = a.human_episodes.clone();
     opts.eval_every = a.eval_every;
@@ -184,4 +192,9 @@ fn parse_cap(s: &str) -> Result<EpisodeCap, String> {
         task: task.to_string(),
         episodes,
     })
+}
+
+/// `--chain`'s value.
+pub fn parse_chain_tags(s: &str) -> Result<ChainTags, String> {
+    ChainTags::parse_list(s)
 }

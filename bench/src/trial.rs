@@ -292,6 +292,7 @@ fn trial_loop(
     let mut scorer = Scorer::new(task, world).map_err(|e| sim_err(&e))?;
     let privileged = policy.needs_privileged();
     let reasons = policy.reasons();
+    let chain_tags = policy.chain_tags();
     let render = match config.render {
         RenderMode::Always => true,
         RenderMode::Never => false,
@@ -443,6 +444,7 @@ fn trial_loop(
                     executed_move: labels.get(k).copied(),
                     subtask: Some(*kind),
                 },
+                &chain_tags,
             );
             if let Some(r) = out.records.get_mut(k) {
                 r.scores = Some(s.clone());

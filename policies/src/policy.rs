@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::ecot::Reasoning;
+use crate::ecot::{ChainTags, Reasoning};
 use crate::error::Result;
 use crate::observation::Observation;
 use crate::task::TaskPlan;
@@ -93,6 +93,12 @@ pub trait Policy: Send {
     /// Whether the policy reasons (its steps go to steps.jsonl by default).
     fn reasons(&self) -> bool {
         false
+    }
+
+    /// The tags of the chain the policy writes, against which its parse rate is scored
+    /// (default: all eight of ECoT's; an in-tree model trained on a shorter chain says which).
+    fn chain_tags(&self) -> ChainTags {
+        ChainTags::full()
     }
 
     /// Starts a trial.

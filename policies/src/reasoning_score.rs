@@ -7,10 +7,14 @@
 //! - MOVE: agreement with the primitive the executed motion implies by ECoT's rule.
 //! - SUBTASK: agreement of the subtask's kind with the state classifier's.
 //! - Parse rate: the fraction of steps whose chain parsed completely.
+//!
+//! A policy trained on a shorter chain ([`ChainTags`]) is scored on its own tags: its parse
+//! rate asks for those, and a score of a tag it does not write is left out (no box scores for a
+//! chain without VISIBLE OBJECTS), not counted as zero.
 
 use serde::{Deserialize, Serialize};
 
-use crate::ecot::{NamedBox, Parsed, Primitive};
+use crate::ecot::{ChainTags, NamedBox, Parsed, Primitive, Tag};
 use crate::observation::{FrameTruth, TruthBox};
 use crate::task::SubtaskKind;
 
@@ -123,9 +127,10 @@ pub fn box_scores(pred: &[NamedBox], truth: &[TruthBox]) -> (Option<f64>, Option
     (frac(pred.len()), frac(truth.len()))
 }
 
-/// Scores one step's parsed chain.
-pub fn score_step(parsed: &Parsed, truth: &StepTruth<'_>) -> StepReasoningScore {
+/// Scores one step's parsed chain, of a policy that writes `tags`.
+pub fn score_step(parsed: &Parsed, truth: &StepTruth<'_>, tags: &ChainTags) -> StepReasoningScore {
     let r = &parsed.reasoning;
+    let writes = |t: Tag| tags.tags().contains(&t);
     let gripper_error_px = match (
         r.gripper.as_ref().and_then(|g| g.first()),
         truth.frame.gripper,
@@ -139,9 +144,12 @@ pub fn score_step(parsed: &Parsed, truth: &StepTruth<'_>) -> StepReasoningScore 
     };
     let (box_precision, box_recall) = match &r.visible_objects {
         Some(b) => box_scores(b, &truth.frame.objects),
-        None => (None, (!truth.frame.objects.is_empty()).then_some(0.0)),
+        None if writes(Tag::VisibleObjects) => {
+            (None, (!truth.frame.objects.is_empty()).then_some(0.0))
+        }
+        None => (None, None),
     };
-    let move_agrees = truth.executed_move.map(|m| {
+    let move_agrees = truth.executed_move.filter(|_| writes(Tag::Move)).map(|m| {
         r.movement
             .as_deref()
             .and_then(Primitive::parse)
@@ -150,9 +158,10 @@ pub fn score_step(parsed: &Parsed, truth: &StepTruth<'_>) -> StepReasoningScore 
     });
     let subtask_agrees = truth
         .subtask
+        .filter(|_| writes(Tag::Subtask))
         .map(|k| r.subtask.as_deref().and_then(SubtaskKind::parse) == Some(k));
     StepReasoningScore {
-        parsed: parsed.complete(),
+        parsed: tags.complete(parsed),
         gripper_error_px,
         box_precision,
         box_recall,
@@ -173,5 +182,64 @@ pub fn score_trial(steps: &[StepReasoningScore]) -> TrialReasoningScore {
         box_recall: mean(steps.iter().filter_map(|s| s.box_recall).collect()),
         move_agreement: rate(steps.iter().filter_map(|s| s.move_agrees).collect()),
         subtask_agreement: rate(steps.iter().filter_map(|s| s.subtask_agrees).collect()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ecot::parse_chain;
+
+    fn truth() -> FrameTruth {
+        FrameTruth {
+            gripper: Some([100, 40]),
+            objects: vec![TruthBox {
+                name: "carrot".into(),
+                label: "an orange carrot".into(),
+                bbox: [29, 83, 82, 135],
+                visible_fraction: 1.0,
+            }],
+        }
+    }
+
+    #[test]
+    fn a_short_chain_is_scored_on_its_own_tags() {
+        let frame = truth();
+        let t = StepTruth {
+            frame: &frame,
+            executed_move: Primitive::parse("move left"),
+            subtask: Some(SubtaskKind::Reach),
+        };
+        let chain = parse_chain(
+            "TASK: put the carrot SUBTASK: reach the carrot MOVE: move left GRIPPER POSITION: [103, 44]",
+        );
+        let short = ChainTags::parse_list("task,subtask,move,gripper").unwrap();
+        let s = score_step(&chain, &t, &short);
+        assert!(s.parsed);
+        assert_eq!(s.gripper_error_px, Some(5.0));
+        assert_eq!((s.box_precision, s.box_recall), (None, None));
+        assert_eq!((s.move_agrees, s.subtask_agrees), (Some(true), Some(true)));
+
+        // The same text from a policy that should write all eight tags.
+        let s = score_step(&chain, &t, &ChainTags::full());
+        assert!(!s.parsed);
+        assert_eq!(
+            s.box_recall,
+            Some(0.0),
+            "a missing box list misses every object"
+        );
+
+        // A chain without MOVE or SUBTASK: not scored on them when they are not its tags,
+        // a disagreement when they are.
+        let chain = parse_chain("TASK: put the carrot GRIPPER POSITION: [103, 44]");
+        let s = score_step(&chain, &t, &ChainTags::parse_list("task,gripper").unwrap());
+        assert!(s.parsed);
+        assert_eq!((s.move_agrees, s.subtask_agrees), (None, None));
+        let s = score_step(&chain, &t, &short);
+        assert!(!s.parsed);
+        assert_eq!(
+            (s.move_agrees, s.subtask_agrees),
+            (Some(false), Some(false))
+        );
     }
 }

@@ -24,6 +24,8 @@ pub mod vocab;
 
 use std::path::PathBuf;
 
+use sinkbench_policies::ecot::ChainTags;
+
 pub use optim::OptimSettings;
 pub use recipe::Recipe;
 pub use run::{train, TrainSummary};
@@ -96,6 +98,11 @@ pub struct TrainOptions {
     /// and the schedule start afresh. `None` is what runs made before this option recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<PathBuf>,
+    /// Train on a shorter chain: the names of the tags kept
+    /// ([`sinkbench_policies::ecot::ChainTags`]), in training order; `None` (what runs made
+    /// before this option recorded) keeps all eight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain: Option<Vec<String>>,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -114,6 +121,16 @@ fn is_one(x: &f64) -> bool {
 pub const DONE_FRAMES: usize = 2;
 
 impl TrainOptions {
+    /// The tags of the chain this run trains on.
+    pub fn chain_tags(&self) -> anyhow::Result<ChainTags> {
+        match &self.chain {
+            Some(names) => {
+                ChainTags::parse_list(&names.join(",")).map_err(|e| anyhow::anyhow!("--chain: {e}"))
+            }
+            None => Ok(ChainTags::full()),
+        }
+    }
+
     /// The defaults for a recipe and size (what `sinkbench train` uses unless told).
     pub fn new(recipe: Recipe, robot: PathBuf, size: ModelSize) -> Self {
         TrainOptions {
@@ -138,6 +155,7 @@ impl TrainOptions {
             drop_noops: false,
             gripper_in_prompt: false,
             init: None,
+            chain: None,
         }
     }
 }

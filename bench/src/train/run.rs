@@ -17,6 +17,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use candle_core::{DType, Device};
 use indicatif::{ProgressBar, ProgressStyle};
 use sinkbench_policies::ecot::prompt::{ecot_prompt, gripper_note, openvla_prompt};
+use sinkbench_policies::ecot::{ChainTags, Tag};
 use sinkbench_policies::openvla::ActionTokenizer;
 use sinkbench_policies::prismatic::config::VlaConfig;
 use sinkbench_policies::prismatic::init::param_specs;
@@ -112,14 +113,14 @@ pub fn train(
         caps: Vec::new(),
         drop_noops: opts.drop_noops,
     };
-    let (kind, robot) = data::load(&opts.robot, spec.image, &robot_selection)?;
+    let (kind, mut robot) = data::load(&opts.robot, spec.image, &robot_selection)?;
     if kind != DatasetKind::Robot {
         bail!(
             "{}: --robot needs a robot dataset, this one is {kind:?}",
             opts.robot.display()
         );
     }
-    let human = match (&opts.human, opts.recipe.uses_human()) {
+    let mut human = match (&opts.human, opts.recipe.uses_human()) {
         (Some(path), true) => {
             log(format!("reading {} ...", path.display()));
             let selection = Selection {
@@ -140,6 +141,13 @@ pub fn train(
         _ => Vec::new(),
     };
 
+    let chain_tags = opts.chain_tags()?;
+    if !chain_tags.is_full() {
+        shorten_chains(&mut robot, &chain_tags, &opts.robot)?;
+        if let Some(path) = &opts.human {
+            shorten_chains(&mut human, &chain_tags, path)?;
+        }
+    }
     let texts = training_texts(&robot, &human, opts.gripper_in_prompt);
     let tokenizer = match &opts.init {
         // A fine-tune keeps the ids its weights were trained with.
@@ -153,6 +161,9 @@ pub fn train(
     let mut config_json = spec.config_json(vocab);
     if opts.gripper_in_prompt {
         config_json["sinkbench_gripper_in_prompt"] = true.into();
+    }
+    if !chain_tags.is_full() {
+        config_json["sinkbench_chain"] = chain_tags.names().into();
     }
     if let Some(init) = &opts.init {
         init_from::check_config(init, &config_json)?;
@@ -426,6 +437,19 @@ fn check(opts: &TrainOptions) -> Result<()> {
     if !(0.0..1.0).contains(&opts.human_fraction) {
         bail!("--human-fraction must be in [0, 1)");
     }
+    let tags = opts.chain_tags()?;
+    if !tags.is_full() {
+        let has = |t: Tag| tags.tags().contains(&t);
+        if r == super::Recipe::Openvla {
+            bail!("recipe openvla trains on no chain: drop --chain");
+        }
+        if r == super::Recipe::EcotGt && !has(Tag::GripperPosition) {
+            bail!("recipe ecot-gt supervises the human videos' GRIPPER POSITION: --chain must keep `gripper`");
+        }
+        if opts.phase_balance > 0.0 && !has(Tag::Subtask) {
+            bail!("--phase-balance draws frames by their SUBTASK: --chain must keep `subtask`");
+        }
+    }
     Ok(())
 }
 
@@ -452,6 +476,21 @@ fn differences(a: &TrainOptions, b: &TrainOptions) -> String {
 
 /// The texts a tokenizer must cover: both prompts of every instruction, every chain with the
 /// ` ACTION:` after it, and (with the gripper in the prompt) every gripper note, each once.
+/// Rewrites every frame's chain with only `tags` (`--chain`), naming the dataset and episode
+/// of a chain that lacks one of them.
+fn shorten_chains(frames: &mut [RawFrame], tags: &ChainTags, dataset: &Path) -> Result<()> {
+    for f in frames {
+        f.chain = tags.shorten(&f.chain).map_err(|e| {
+            anyhow!(
+                "{}, episode {}: {e}\nhint: --chain keeps tags the collected chains have",
+                dataset.display(),
+                f.episode
+            )
+        })?;
+    }
+    Ok(())
+}
+
 fn training_texts(robot: &[RawFrame], human: &[RawFrame], gripper: bool) -> Vec<String> {
     let mut texts = Vec::new();
     if gripper {

@@ -52,6 +52,28 @@ impl Tag {
         Tag::Action,
     ];
 
+    /// The tag's short name on the command line (`sinkbench train --chain`) and in a
+    /// checkpoint's config.json: `task`, `plan`, `objects`, `subtask-reasoning`, `subtask`,
+    /// `move-reasoning`, `move`, `gripper`, `action`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Tag::Task => "task",
+            Tag::Plan => "plan",
+            Tag::VisibleObjects => "objects",
+            Tag::SubtaskReasoning => "subtask-reasoning",
+            Tag::Subtask => "subtask",
+            Tag::MoveReasoning => "move-reasoning",
+            Tag::Move => "move",
+            Tag::GripperPosition => "gripper",
+            Tag::Action => "action",
+        }
+    }
+
+    /// The tag of a [`Tag::name`].
+    pub fn from_name(name: &str) -> Option<Tag> {
+        Tag::ALL.into_iter().find(|t| t.name() == name)
+    }
+
     /// The tag as written, with its colon.
     pub fn text(self) -> &'static str {
         match self {

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::error::{ModelError, Result};
+use crate::ecot::ChainTags;
 use crate::openvla::ActionStats;
 
 /// The Llama language model's configuration (`text_config`).
@@ -150,6 +151,10 @@ pub struct VlaConfig {
     /// prompt tells the gripper's opening ([`crate::ecot::prompt::gripper_note`]).
     #[serde(default)]
     pub sinkbench_gripper_in_prompt: bool,
+    /// sinkbench's extension for in-tree models trained on a shorter chain (`--chain`): the
+    /// names of the tags it writes ([`crate::ecot::ChainTags`]); absent, all eight.
+    #[serde(default)]
+    pub sinkbench_chain: Option<Vec<String>>,
 }
 
 impl VlaConfig {
@@ -212,7 +217,18 @@ impl VlaConfig {
                 t.vocab_size, self.n_action_bins, self.pad_to_multiple_of
             ));
         }
+        if let Err(e) = self.chain_tags() {
+            return bad(format!("sinkbench_chain: {e}"));
+        }
         Ok(())
+    }
+
+    /// The tags of the chain this checkpoint writes: `sinkbench_chain`'s, or all eight.
+    pub fn chain_tags(&self) -> std::result::Result<ChainTags, String> {
+        match &self.sinkbench_chain {
+            Some(names) => ChainTags::parse_list(&names.join(",")),
+            None => Ok(ChainTags::full()),
+        }
     }
 
     /// The vocabulary the action tokens are counted back from (32000 for Llama-2).

@@ -12,7 +12,7 @@ use sha2::{Digest, Sha256};
 
 use super::batcher::Batcher;
 use super::model::{Generation, GenerationRequest, PrismaticVla};
-use crate::ecot::{parse_chain, prompt};
+use crate::ecot::{parse_chain, prompt, ChainTags, Tag};
 use crate::error::{PolicyError, Result};
 use crate::observation::Observation;
 use crate::openvla::{ActionStats, ActionTokenizer};
@@ -224,6 +224,11 @@ impl Policy for VlaPolicy {
         self.preset.reasons()
     }
 
+    fn chain_tags(&self) -> ChainTags {
+        // VlaConfig::load has checked the names.
+        self.model.config.chain_tags().unwrap_or_default()
+    }
+
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<()> {
         self.instruction = episode.instruction.clone();
         self.frozen = None;
@@ -268,7 +273,7 @@ impl Policy for VlaPolicy {
         if self.preset.reasons() {
             let chain = format!("TASK:{primed}{}", leading_space(&primed, &decoded.text));
             if self.options.freeze_every.is_some() && refresh {
-                self.frozen = frozen_prefix(&chain);
+                self.frozen = frozen_prefix(&chain, &self.chain_tags());
             }
             step.reasoning = Some(parse_chain(&chain).reasoning);
             step.raw_text = Some(chain);
@@ -319,10 +324,17 @@ fn leading_space(primed: &str, text: &str) -> String {
 }
 
 /// The high-level part of a chain that freezing reuses: the text after `TASK:` up to
-/// ` MOVE REASONING: ` (or ` GRIPPER POSITION: `), as ECoT's `openvla.py` keeps it.
-pub fn frozen_prefix(chain: &str) -> Option<String> {
+/// ` MOVE REASONING: ` (or ` GRIPPER POSITION: `), as ECoT's `openvla.py` keeps it. A model
+/// trained on a shorter chain without MOVE REASONING regenerates from its MOVE on (or its
+/// GRIPPER POSITION), so that freezing keeps its high-level part only.
+pub fn frozen_prefix(chain: &str, tags: &ChainTags) -> Option<String> {
     let body = chain.strip_prefix("TASK:").unwrap_or(chain);
-    [" MOVE REASONING:", " GRIPPER POSITION:"]
+    let low_level: &[&str] = if tags.tags().contains(&Tag::MoveReasoning) {
+        &[" MOVE REASONING:", " GRIPPER POSITION:"]
+    } else {
+        &[" MOVE:", " GRIPPER POSITION:"]
+    };
+    low_level
         .iter()
         .find_map(|tag| body.find(tag).map(|i| body[..i].to_string()))
 }
@@ -386,5 +398,30 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("{gripper}") && e.contains("hint"), "{e}");
+    }
+
+    #[test]
+    fn freezing_keeps_the_high_level_part_of_a_full_or_a_short_chain() {
+        let full = "TASK: put the carrot PLAN: pick it SUBTASK: reach it MOVE REASONING: Go left. MOVE: move left GRIPPER POSITION: [1, 2]";
+        assert_eq!(
+            frozen_prefix(full, &ChainTags::full()).as_deref(),
+            Some(" put the carrot PLAN: pick it SUBTASK: reach it")
+        );
+        let tags = ChainTags::parse_list("task,subtask,move,gripper").unwrap();
+        let short =
+            "TASK: put the carrot SUBTASK: reach it MOVE: move left GRIPPER POSITION: [1, 2]";
+        assert_eq!(
+            frozen_prefix(short, &tags).as_deref(),
+            Some(" put the carrot SUBTASK: reach it")
+        );
+        let no_move = ChainTags::parse_list("task,subtask,gripper").unwrap();
+        assert_eq!(
+            frozen_prefix(
+                "TASK: put it SUBTASK: reach it GRIPPER POSITION: [1, 2]",
+                &no_move
+            )
+            .as_deref(),
+            Some(" put it SUBTASK: reach it")
+        );
     }
 }
