@@ -87,7 +87,7 @@ pub struct RadArgs {
     pub scaling: Vec<String>,
     /// The reasoning arms' chain (`train --chain`): the tags kept, or `full` for ECoT's
     /// eight.
-    #[arg(long, value_parser = crate::train_cmd::parse_chain_tags, default_value = "full")]
+    #[arg(long, value_parser = ChainTags::parse_list, default_value = "full")]
     pub chain: ChainTags,
 }
 

@@ -72,7 +72,7 @@ pub struct TrainArgs {
     /// `objects`, `subtask-reasoning`, `subtask`, `move-reasoning`, `move`, `gripper` (`task`
     /// always; `full`, the default, keeps all eight). Fewer tokens to learn and to generate
     /// at every step; the checkpoint records the tags, and its parse rate is scored on them.
-    #[arg(long, value_parser = parse_chain_tags, default_value = "full")]
+    #[arg(long, value_parser = ChainTags::parse_list, default_value = "full")]
     pub chain: ChainTags,
     /// Largest random translation of a training image, in model-input pixels, with the
     /// chain's boxes and gripper points moved to match (0: none).
@@ -192,9 +192,4 @@ fn parse_cap(s: &str) -> Result<EpisodeCap, String> {
         task: task.to_string(),
         episodes,
     })
-}
-
-/// `--chain`'s value.
-pub fn parse_chain_tags(s: &str) -> Result<ChainTags, String> {
-    ChainTags::parse_list(s)
 }

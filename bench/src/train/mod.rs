@@ -125,7 +125,7 @@ impl TrainOptions {
     pub fn chain_tags(&self) -> anyhow::Result<ChainTags> {
         match &self.chain {
             Some(names) => {
-                ChainTags::parse_list(&names.join(",")).map_err(|e| anyhow::anyhow!("--chain: {e}"))
+                ChainTags::from_names(names).map_err(|e| anyhow::anyhow!("--chain: {e}"))
             }
             None => Ok(ChainTags::full()),
         }

@@ -51,9 +51,15 @@ impl ChainTags {
         if list.trim() == "full" {
             return Ok(ChainTags::full());
         }
-        let tags = list
-            .split(',')
+        ChainTags::from_names(&list.split(',').collect::<Vec<_>>())
+    }
+
+    /// Tags from their names, as `sinkbench_chain` and a run's options record them.
+    pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<Self, String> {
+        let tags = names
+            .iter()
             .map(|name| {
+                let name = name.as_ref();
                 Tag::from_name(name.trim()).ok_or_else(|| {
                     format!(
                         "`{}` is not a chain tag\nhint: one of {}, or `full`",

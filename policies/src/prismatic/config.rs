@@ -226,7 +226,7 @@ impl VlaConfig {
     /// The tags of the chain this checkpoint writes: `sinkbench_chain`'s, or all eight.
     pub fn chain_tags(&self) -> std::result::Result<ChainTags, String> {
         match &self.sinkbench_chain {
-            Some(names) => ChainTags::parse_list(&names.join(",")),
+            Some(names) => ChainTags::from_names(names),
             None => Ok(ChainTags::full()),
         }
     }

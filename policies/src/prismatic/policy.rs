@@ -118,6 +118,8 @@ pub struct VlaPolicy {
     /// The chain text kept between full regenerations when freezing.
     frozen: Option<String>,
     step: u32,
+    /// The tags the checkpoint writes (`sinkbench_chain`).
+    chain_tags: ChainTags,
 }
 
 /// What decoding one generation gave.
@@ -149,6 +151,9 @@ impl VlaPolicy {
             check_template(t, model.config.sinkbench_gripper_in_prompt)?;
         }
         let tokens = ActionTokenizer::new(model.config.unpadded_vocab());
+        let chain_tags = model.config.chain_tags().map_err(|m| {
+            PolicyError::Model(format!("{}: {m}", model.dir.join("config.json").display()))
+        })?;
         Ok(VlaPolicy {
             model,
             batcher: None,
@@ -160,6 +165,7 @@ impl VlaPolicy {
             instruction: String::new(),
             frozen: None,
             step: 0,
+            chain_tags,
         })
     }
 
@@ -225,8 +231,7 @@ impl Policy for VlaPolicy {
     }
 
     fn chain_tags(&self) -> ChainTags {
-        // VlaConfig::load has checked the names.
-        self.model.config.chain_tags().unwrap_or_default()
+        self.chain_tags.clone()
     }
 
     fn reset(&mut self, episode: &EpisodeInfo) -> Result<()> {
@@ -273,7 +278,7 @@ impl Policy for VlaPolicy {
         if self.preset.reasons() {
             let chain = format!("TASK:{primed}{}", leading_space(&primed, &decoded.text));
             if self.options.freeze_every.is_some() && refresh {
-                self.frozen = frozen_prefix(&chain, &self.chain_tags());
+                self.frozen = frozen_prefix(&chain, &self.chain_tags);
             }
             step.reasoning = Some(parse_chain(&chain).reasoning);
             step.raw_text = Some(chain);
