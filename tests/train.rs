@@ -604,6 +604,22 @@ fn bad_options_are_refused_with_a_hint() {
     assert!(err.contains("--robot needs a robot dataset"), "{err}");
 }
 
+/// The rows of an evaluation's trials.csv, each as column name -> value.
+fn trial_rows(dir: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(dir.join("trials.csv")).unwrap();
+    let headers = r.headers().unwrap().clone();
+    r.records()
+        .map(|row| {
+            let row = row.unwrap();
+            headers
+                .iter()
+                .map(String::from)
+                .zip(row.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn a_trained_checkpoint_runs_through_eval() {
     let ckpt = trained();
@@ -632,17 +648,9 @@ fn a_trained_checkpoint_runs_through_eval() {
         .status()
         .unwrap();
     assert!(status.success());
-    let mut r = csv::Reader::from_path(out.join("trials.csv")).unwrap();
-    let headers = r.headers().unwrap().clone();
-    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    let rows = trial_rows(&out);
     assert_eq!(rows.len(), 2);
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("{name} in {headers:?}"))
-    };
-    assert!(rows.iter().all(|row| &row[col("policy")] == "rad"));
+    assert!(rows.iter().all(|row| row["policy"] == "rad"));
     let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
     assert!(steps.contains("\"text\":\""), "the model's text is logged");
 }
@@ -1154,11 +1162,8 @@ fn a_short_chain_trains_on_its_tags_alone_and_is_scored_on_them() {
             .status()
             .unwrap();
         assert!(status.success());
-        let mut r = csv::Reader::from_path(dir.join("trials.csv")).unwrap();
-        let headers = r.headers().unwrap().clone();
-        let row = r.records().next().unwrap().unwrap();
-        let at = |n: &str| row[headers.iter().position(|h| h == n).unwrap()].to_string();
-        (at("box_recall"), at("move_agreement"))
+        let row = trial_rows(&dir).swap_remove(0);
+        (row["box_recall"].clone(), row["move_agreement"].clone())
     };
     let (short_recall, short_move) = eval(&out, "short-chain-eval");
     assert_eq!(short_recall, "", "no box scores for a chain without boxes");
