@@ -12,6 +12,7 @@ use std::sync::OnceLock;
 use candle_core::{DType, Device, Tensor, Var};
 use common::assets;
 use sinkbench_bench::collect::{collect, CollectOptions};
+use sinkbench_bench::results::rows::read_rows;
 use sinkbench_bench::train::batch::{pad, weighted_nll, Padded};
 use sinkbench_bench::train::curves;
 use sinkbench_bench::train::data::{self, Selection};
@@ -604,22 +605,6 @@ fn bad_options_are_refused_with_a_hint() {
     assert!(err.contains("--robot needs a robot dataset"), "{err}");
 }
 
-/// The rows of an evaluation's trials.csv, each as column name -> value.
-fn trial_rows(dir: &Path) -> Vec<std::collections::HashMap<String, String>> {
-    let mut r = csv::Reader::from_path(dir.join("trials.csv")).unwrap();
-    let headers = r.headers().unwrap().clone();
-    r.records()
-        .map(|row| {
-            let row = row.unwrap();
-            headers
-                .iter()
-                .map(String::from)
-                .zip(row.iter().map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
 #[test]
 fn a_trained_checkpoint_runs_through_eval() {
     let ckpt = trained();
@@ -648,9 +633,9 @@ fn a_trained_checkpoint_runs_through_eval() {
         .status()
         .unwrap();
     assert!(status.success());
-    let rows = trial_rows(&out);
+    let rows = read_rows(&out.join("trials.csv")).unwrap();
     assert_eq!(rows.len(), 2);
-    assert!(rows.iter().all(|row| row["policy"] == "rad"));
+    assert!(rows.iter().all(|row| row.policy == "rad"));
     let steps = std::fs::read_to_string(out.join("steps.jsonl")).unwrap();
     assert!(steps.contains("\"text\":\""), "the model's text is logged");
 }
@@ -1162,17 +1147,20 @@ fn a_short_chain_trains_on_its_tags_alone_and_is_scored_on_them() {
             .status()
             .unwrap();
         assert!(status.success());
-        let row = trial_rows(&dir).swap_remove(0);
-        (row["box_recall"].clone(), row["move_agreement"].clone())
+        let row = read_rows(&dir.join("trials.csv")).unwrap().swap_remove(0);
+        (row.box_recall, row.move_agreement)
     };
     let (short_recall, short_move) = eval(&out, "short-chain-eval");
-    assert_eq!(short_recall, "", "no box scores for a chain without boxes");
+    assert_eq!(
+        short_recall, None,
+        "no box scores for a chain without boxes"
+    );
     assert!(
-        !short_move.is_empty(),
+        short_move.is_some(),
         "MOVE is one of its tags, so it is scored"
     );
     let (full_recall, _) = eval(trained(), "full-chain-eval");
-    assert!(!full_recall.is_empty(), "a full chain's boxes are scored");
+    assert!(full_recall.is_some(), "a full chain's boxes are scored");
 
     // What cannot be trained on a shorter chain is refused, naming why.
     let refused = |o: TrainOptions, name: &str| {
