@@ -121,6 +121,40 @@ fn comparison_verdicts() {
 }
 
 #[test]
+fn the_verdict_is_on_the_score_even_where_successes_alone_change() {
+    // Ten successes become pick-ups (0.5) on one task; on the other, ten failures become nine
+    // pick-ups and a success. Overall the score rises by 0.025 while successes fall from 10
+    // to 1: McNemar finds that (p = 0.012), but the score has not changed beyond noise, and
+    // the verdict is the score's (taking the smaller p would call this an improvement).
+    const PICKS: [f64; 10] = [0.5; 10];
+    let mut cup = PICKS;
+    cup[9] = 1.0;
+    let cmp = compare_runs(&run(GOOD, [0.0; 10]), &run(PICKS, cup));
+    let all = cmp.last().unwrap();
+    assert_eq!((all.successes_a, all.successes_b), (10, 1));
+    assert!(
+        (all.p_mcnemar - 24.0 / 2048.0).abs() < 1e-12,
+        "{}",
+        all.p_mcnemar
+    );
+    assert!((all.change - 0.025).abs() < 1e-12 && all.p_scores > 0.5);
+    assert_eq!(all.verdict, Verdict::NoChange);
+    let text = sinkbench_bench::compare::render(&cmp, 0.3);
+    assert!(
+        text.contains("successes: 10 -> 1 of 20 (McNemar p = 0.012)"),
+        "{text}"
+    );
+    // Per task the score moved, and the verdicts follow it.
+    let carrot = cmp
+        .iter()
+        .find(|c| c.name == "put_carrot_on_plate")
+        .unwrap();
+    assert_eq!(carrot.verdict, Verdict::Regressed);
+    let cup = cmp.iter().find(|c| c.name == "pick_up_cup").unwrap();
+    assert_eq!(cup.verdict, Verdict::Improved);
+}
+
+#[test]
 fn unknown_policies_and_missing_checkpoints_are_clear_errors() {
     let e = PolicySpec::new("ecott", None, &[], 30.0)
         .unwrap_err()

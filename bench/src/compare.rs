@@ -1,7 +1,10 @@
 //! Comparing two runs trial by trial: paired by (task, trial, seed), so both checkpoints saw
 //! the same layouts. Per task, per axis and overall: the change in mean score with a paired
-//! bootstrap interval, exact McNemar on successes, a paired permutation test on scores, and a
-//! verdict (improved, regressed, no change within noise).
+//! bootstrap interval and a paired permutation test, the verdict on them (improved, regressed,
+//! no change within noise), and beside it the change in successes with exact McNemar. The
+//! verdict is the score's alone: successes can fall while picks rise and the score holds, and a
+//! verdict that took the smaller of two p-values would both overstate significance and point
+//! its sign at the wrong measure.
 
 use std::fmt::Write as _;
 
@@ -44,11 +47,15 @@ pub struct Comparison {
     pub change_lo: f64,
     /// High end.
     pub change_hi: f64,
-    /// Exact McNemar p on successes.
+    /// Successes of A.
+    pub successes_a: usize,
+    /// Successes of B.
+    pub successes_b: usize,
+    /// Exact McNemar p on successes (reported; not the verdict's).
     pub p_mcnemar: f64,
-    /// Paired permutation p on scores.
+    /// Paired permutation p on scores: the verdict's.
     pub p_scores: f64,
-    /// The verdict.
+    /// The verdict, on the score.
     pub verdict: Verdict,
 }
 
@@ -63,8 +70,8 @@ pub fn pair<'a>(a: &'a [TrialRow], b: &'a [TrialRow]) -> Vec<(&'a TrialRow, &'a 
         .collect()
 }
 
-/// One comparison over `pairs` (A, B): B's change over A, its paired bootstrap interval, exact
-/// McNemar on successes, a paired permutation test on scores, and the verdict.
+/// One comparison over `pairs` (A, B): B's change over A, its paired bootstrap interval, a
+/// paired permutation test on scores and the verdict from it, and exact McNemar on successes.
 pub fn compare_pairs(level: &str, name: &str, pairs: &[(&TrialRow, &TrialRow)]) -> Comparison {
     let a: Vec<f64> = pairs.iter().map(|p| p.0.score).collect();
     let b: Vec<f64> = pairs.iter().map(|p| p.1.score).collect();
@@ -75,11 +82,10 @@ pub fn compare_pairs(level: &str, name: &str, pairs: &[(&TrialRow, &TrialRow)]) 
     let p_mcnemar = mcnemar_exact(only_a, only_b);
     let p_scores = paired_permutation(&b, &a, 20000, 0xc0ffee);
     let (lo, hi) = paired_bootstrap(&b, &a, 2000, 0xc0ffee);
-    let p = p_mcnemar.min(p_scores);
     let change = mean_b - mean_a;
-    let verdict = if p < ALPHA && change > 0.0 {
+    let verdict = if p_scores < ALPHA && change > 0.0 {
         Verdict::Improved
-    } else if p < ALPHA && change < 0.0 {
+    } else if p_scores < ALPHA && change < 0.0 {
         Verdict::Regressed
     } else {
         Verdict::NoChange
@@ -93,6 +99,8 @@ pub fn compare_pairs(level: &str, name: &str, pairs: &[(&TrialRow, &TrialRow)]) 
         change,
         change_lo: lo,
         change_hi: hi,
+        successes_a: pairs.iter().filter(|p| p.0.success).count(),
+        successes_b: pairs.iter().filter(|p| p.1.success).count(),
         p_mcnemar,
         p_scores,
         verdict,
@@ -124,8 +132,9 @@ pub fn compare_runs(a: &[TrialRow], b: &[TrialRow]) -> Vec<Comparison> {
     out
 }
 
-/// Criterion-style text: `change: [lo mean hi] (p = ...)` and a verdict per line, and a warning
-/// where the trials are too few to detect `min_effect`.
+/// Criterion-style text: `change: [lo mean hi] (p = ...)` and a verdict per line, the
+/// successes with McNemar's p, and a warning where the trials are too few to detect
+/// `min_effect`.
 pub fn render(cmp: &[Comparison], min_effect: f64) -> String {
     let mut s = String::new();
     for c in cmp {
@@ -141,15 +150,20 @@ pub fn render(cmp: &[Comparison], min_effect: f64) -> String {
         };
         let _ = writeln!(
             s,
-            "{label:<40} score: {:.3} -> {:.3}\n{:<40} change: [{:+.1}% {:+.1}% {:+.1}%] (p = {:.3})\n{:<40} {verdict}",
+            "{label:<40} score: {:.3} -> {:.3}\n{:<40} change: [{:+.1}% {:+.1}% {:+.1}%] (p = {:.3})\n{:<40} {verdict}\n{:<40} successes: {} -> {} of {} (McNemar p = {:.3})",
             c.mean_a,
             c.mean_b,
             "",
             c.change_lo * 100.0,
             c.change * 100.0,
             c.change_hi * 100.0,
-            c.p_mcnemar.min(c.p_scores),
+            c.p_scores,
             "",
+            "",
+            c.successes_a,
+            c.successes_b,
+            c.n,
+            c.p_mcnemar,
         );
         let detectable = detectable_difference(c.n, c.mean_a.clamp(0.0, 1.0));
         if c.level != "all" && detectable > min_effect {
@@ -207,7 +221,7 @@ pub fn bench_table(rows: &[TrialRow], baseline: Option<&[TrialRow]>) -> String {
                 line.change_lo * 100.0,
                 line.change * 100.0,
                 line.change_hi * 100.0,
-                line.p_mcnemar.min(line.p_scores),
+                line.p_scores,
                 ""
             );
         }
