@@ -27,6 +27,7 @@ fn options(embodiment: EmbodimentKind, tasks: &[&str]) -> CollectOptions {
         grip_rise: 0.0,
         action_noise: 0.0,
         deliberate_miss: 0.0,
+        misaim: 0.0,
         task_episodes: Default::default(),
     }
 }
@@ -333,4 +334,54 @@ fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
     );
     let _ = std::fs::remove_dir_all(&plain_dir);
     let _ = std::fs::remove_dir_all(&miss_dir);
+}
+
+#[test]
+fn a_misaimed_approach_is_left_out_and_its_correction_kept() {
+    let mut opts = one_untracked_carrot();
+    let plain_dir = out("misaim-plain");
+    collect(&opts, assets(), 2, None, &plain_dir).unwrap();
+    opts.misaim = 1.0;
+    let aim_dir = out("misaim-aim");
+    let s = collect(&opts, assets(), 2, None, &aim_dir).unwrap();
+    assert!(s.complete && s.episodes == 1, "the expert corrects: {s:?}");
+    let text = std::fs::read_to_string(aim_dir.join("collect.json")).unwrap();
+    assert!(text.contains("\"misaim\": 1.0"), "{text}");
+
+    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
+    let (plain, aim) = (first(&plain_dir), first(&aim_dir));
+    assert_eq!(plain.seed, aim.seed);
+    let close = |frames: &[sinkbench_bench::dataset::FrameRow]| {
+        frames
+            .iter()
+            .find(|f| f.action.unwrap()[6] == 0.0)
+            .map(|f| f.state)
+            .unwrap()
+    };
+    let grasp = close(&plain.frames);
+    // It begins above the wrong spot, 15 to 40 mm beside the grasp, fingers open, high over
+    // the toy: the approach that brought it there is left out.
+    let f0 = &aim.frames[0];
+    let aside = ((f0.state[0] - grasp[0]).powi(2) + (f0.state[1] - grasp[1]).powi(2)).sqrt();
+    assert!((0.012..0.045).contains(&aside), "begins {aside} m aside");
+    assert!(f0.state[6] > 0.9, "gripper opening {}", f0.state[6]);
+    assert!(
+        f0.state[2] > grasp[2] + 0.05,
+        "begins at {} m, grasps at {} m",
+        f0.state[2],
+        grasp[2]
+    );
+    // Its first action moves it over the toy, level.
+    let a0 = f0.action.unwrap();
+    let to = [grasp[0] - f0.state[0], grasp[1] - f0.state[1]];
+    let along = (a0[0] * to[0] + a0[1] * to[1]) / (a0[0].hypot(a0[1]) * aside);
+    assert!(along > 0.95, "first action {a0:?} against the way {to:?}");
+    assert!(a0[2].abs() < 0.005 && a0[6] == 1.0, "{a0:?}");
+    // And it closes where the true grasp closes.
+    let regrasp = close(&aim.frames);
+    let off = ((regrasp[0] - grasp[0]).powi(2) + (regrasp[1] - grasp[1]).powi(2)).sqrt();
+    assert!(off < 0.005, "closed {off} m from the true grasp");
+    assert!((regrasp[2] - grasp[2]).abs() < 0.005);
+    let _ = std::fs::remove_dir_all(&plain_dir);
+    let _ = std::fs::remove_dir_all(&aim_dir);
 }

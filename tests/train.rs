@@ -57,6 +57,7 @@ fn datasets() -> &'static (PathBuf, PathBuf) {
                 grip_rise: 0.0,
                 action_noise: 0.0,
                 deliberate_miss: 0.0,
+                misaim: 0.0,
                 task_episodes: Default::default(),
             };
             let out = dir.join(name);

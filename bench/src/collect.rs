@@ -29,7 +29,7 @@ pub(crate) use rand_distr_free::gaussian;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sinkbench_policies::ecot::{format_chain, label_primitives};
-use sinkbench_policies::expert::{ExpertPolicy, DELIBERATE_MISS_KEY, MISS_CAUGHT_KEY};
+use sinkbench_policies::expert::{ExpertPolicy, DELIBERATE_MISS_KEY, MISAIM_KEY, MISS_CAUGHT_KEY};
 use sinkbench_policies::geometry::euler_to_rotation;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::Task;
@@ -94,6 +94,12 @@ pub struct CollectOptions {
     /// resume.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub deliberate_miss: f64,
+    /// Chance that a robot episode's first approach aims beside the toy and the expert
+    /// corrects it above the toy (`ExpertPolicy::with_misaim`); the misaimed approach's steps
+    /// are left out of the episode, the correction kept. Absent from collect.json when 0, so
+    /// earlier collections still resume.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub misaim: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -303,7 +309,8 @@ pub fn collect(
                 .map(|&(t, k)| -> Result<LedgerLine> {
                     let task = &tasks[t];
                     let expert = ExpertPolicy::with_grip_rise(opts.grip_rise)
-                        .with_deliberate_miss(opts.deliberate_miss);
+                        .with_deliberate_miss(opts.deliberate_miss)
+                        .with_misaim(opts.misaim);
                     let mut policy = NoisyDemonstrator::new(expert, opts.action_noise);
                     let line = match run_trial(task, assets, &config, opts.seed, k, &mut policy) {
                         Ok(o) => {
@@ -476,7 +483,8 @@ pub fn episode_of(task: &Task, o: &TrialOutcome, opts: &CollectOptions) -> Resul
     for (k, r) in o.records.iter().enumerate() {
         // A deliberate miss is not shown; the recovery from it is (MOVE above is labelled
         // from the whole motion, so the kept frames' labels do not change).
-        if r.info.contains_key(DELIBERATE_MISS_KEY) {
+        // Nor is a misaimed approach; the correction that follows it is.
+        if r.info.contains_key(DELIBERATE_MISS_KEY) || r.info.contains_key(MISAIM_KEY) {
             continue;
         }
         frames.push(frame_of(

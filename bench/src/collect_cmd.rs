@@ -55,6 +55,12 @@ pub struct CollectArgs {
     /// the episode, the recovery kept, so that a learner sees what undoes a missed grasp.
     #[arg(long, default_value_t = 0.0)]
     pub deliberate_miss: f64,
+    /// Robot only: the chance (0 to 1) that an episode's first approach heads 15 to 40 mm
+    /// beside the toy, and the expert then moves over the toy at the approach height and
+    /// grasps; the misaimed approach is left out of the episode, the correction kept, so that
+    /// a learner sees what brings a gripper that is off the toy back over it.
+    #[arg(long, default_value_t = 0.0)]
+    pub misaim: f64,
     /// Stop after this many trials (rerun the same command to resume); the dataset is written
     /// when every task is done.
     #[arg(long)]
@@ -89,6 +95,15 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         args.deliberate_miss == 0.0 || args.embodiment == EmbodimentKind::Robot,
         "--deliberate-miss is for robot demonstrations: a hand has no gripper to miss with\nhint: leave it out with --embodiment hand"
     );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.misaim),
+        "--misaim {}: must be a chance between 0 and 1\nhint: 0.5 gives half the episodes a misaimed first approach",
+        args.misaim
+    );
+    anyhow::ensure!(
+        args.misaim == 0.0 || args.embodiment == EmbodimentKind::Robot,
+        "--misaim is for robot demonstrations: the hand's videos show no corrections\nhint: leave it out with --embodiment hand"
+    );
     let assets = SimAssets::load_default().context("loading assets")?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
@@ -103,6 +118,7 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         grip_rise: args.grip_rise,
         action_noise: args.action_noise,
         deliberate_miss: args.deliberate_miss,
+        misaim: args.misaim,
     };
     let t0 = std::time::Instant::now();
     let s = collect(&opts, &assets, args.jobs, args.max_trials, &args.out)?;

@@ -317,6 +317,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 grip_rise: 0.0,
                 action_noise: 0.0,
                 deliberate_miss: 0.0,
+                misaim: 0.0,
                 task_episodes,
             };
             let s = collect(&c, assets, opts.jobs, None, dir)?;

@@ -47,6 +47,10 @@ pub struct ExpertPolicy {
     miss_rate: f64,
     /// This episode's miss, drawn from its trial seed at reset.
     miss: Option<motion::Miss>,
+    /// Chance that an episode's first approach aims beside the toy ([`motion::MotionParams::misaim`]).
+    misaim_rate: f64,
+    /// This episode's misaim, drawn from its trial seed at reset.
+    misaim: Option<[f64; 2]>,
 }
 
 /// The step-info key set (true) on the steps of a deliberate miss, up to the regrasp that
@@ -55,6 +59,13 @@ pub const DELIBERATE_MISS_KEY: &str = "deliberate_miss";
 /// The step-info key set (true) once a deliberate miss has lifted the toy after all: that
 /// episode shows no recovery.
 pub const MISS_CAUGHT_KEY: &str = "miss_caught";
+/// The step-info key set (true) on the steps of a misaimed first approach, up to its
+/// arrival beside the toy: a demonstration keeps the correction that follows and leaves these
+/// steps out.
+pub const MISAIM_KEY: &str = "misaimed";
+/// Range of a misaimed approach's horizontal offset from the true grasp (m): about the
+/// 20 to 40 mm by which the small in-tree policies close beside the toy.
+const MISAIM_ASIDE: (f64, f64) = (0.015, 0.04);
 /// Largest horizontal offset of a deliberate miss from the true grasp (m).
 const MISS_ASIDE: f64 = 0.015;
 /// Range of the fingertips' height above the toy's top at a deliberate miss (m).
@@ -95,6 +106,31 @@ impl ExpertPolicy {
             aside: [r * a.cos(), r * a.sin()],
             above_top: rng.random_range(MISS_ABOVE_TOP.0..MISS_ABOVE_TOP.1),
         })
+    }
+
+    /// This expert, whose first approach of an episode aims beside the toy with chance
+    /// `rate` (drawn from the trial seed): it arrives above the wrong spot, then moves over
+    /// the toy and grasps ([`motion::MotionParams::misaim`]).
+    pub fn with_misaim(mut self, rate: f64) -> Self {
+        self.misaim_rate = rate;
+        self
+    }
+
+    /// The misaim of the episode with this trial seed, with chance `rate`: a horizontal
+    /// offset of [`MISAIM_ASIDE`] in a direction drawn uniformly.
+    fn draw_misaim(rate: f64, trial_seed: u64) -> Option<[f64; 2]> {
+        use rand::{Rng, SeedableRng};
+        if rate <= 0.0 {
+            return None;
+        }
+        // Its own stream, apart from the layout's and the miss's: "aim".
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(trial_seed ^ 0x0061_696d);
+        if rng.random::<f64>() >= rate {
+            return None;
+        }
+        let r = rng.random_range(MISAIM_ASIDE.0..MISAIM_ASIDE.1);
+        let a = std::f64::consts::TAU * rng.random::<f64>();
+        Some([r * a.cos(), r * a.sin()])
     }
 
     /// The motion stage of the current move, for tests and logs.
@@ -151,6 +187,7 @@ impl ExpertPolicy {
                     grip_rise: self.grip_rise,
                     // Only the episode's first grasp misses.
                     miss: self.miss.filter(|_| self.index == 0),
+                    misaim: self.misaim.filter(|_| self.index == 0),
                     ..Default::default()
                 };
                 self.current = Some(PickPlace::with_params(
@@ -299,6 +336,9 @@ impl Policy for ExpertPolicy {
                 if self.miss_rate != 0.0 {
                     parts.push(format!("deliberate miss {}", self.miss_rate));
                 }
+                if self.misaim_rate != 0.0 {
+                    parts.push(format!("misaim {}", self.misaim_rate));
+                }
                 (!parts.is_empty()).then(|| parts.join(", "))
             },
         }
@@ -324,6 +364,8 @@ impl Policy for ExpertPolicy {
             grip_rise: self.grip_rise,
             miss_rate: self.miss_rate,
             miss: Self::draw_miss(self.miss_rate, ep.trial_seed),
+            misaim_rate: self.misaim_rate,
+            misaim: Self::draw_misaim(self.misaim_rate, ep.trial_seed),
             ..Default::default()
         };
         Ok(())
@@ -345,6 +387,9 @@ impl Policy for ExpertPolicy {
             if pp.miss_caught() {
                 step.info.insert(MISS_CAUGHT_KEY.into(), true.into());
             }
+            if pp.misaiming() {
+                step.info.insert(MISAIM_KEY.into(), true.into());
+            }
         }
         step.raw_text = Some(crate::ecot::format::format_chain(&reasoning));
         step.reasoning = Some(reasoning);
@@ -354,7 +399,7 @@ impl Policy for ExpertPolicy {
 
 #[cfg(test)]
 mod tests {
-    //! The deliberate miss's draw: its chance, its bounds and its seed.
+    //! The deliberate miss's and the misaim's draws: their chances, bounds and seeds.
     use super::*;
 
     #[test]
@@ -370,6 +415,42 @@ mod tests {
             .filter(|&s| ExpertPolicy::draw_miss(0.3, s).is_some())
             .count();
         assert!((520..680).contains(&n), "{n} of 2000 at 0.3");
+    }
+
+    #[test]
+    fn a_misaim_is_drawn_with_its_chance_within_its_ring_and_seed() {
+        assert!((0..200).all(|s| ExpertPolicy::draw_misaim(0.0, s).is_none()));
+        let mut quadrants = [0; 4];
+        for s in 0..400 {
+            let o = ExpertPolicy::draw_misaim(1.0, s).expect("a chance of 1 always misaims");
+            let r = o[0].hypot(o[1]);
+            assert!((MISAIM_ASIDE.0..MISAIM_ASIDE.1).contains(&r), "aside {r}");
+            quadrants[usize::from(o[0] > 0.0) + 2 * usize::from(o[1] > 0.0)] += 1;
+        }
+        assert!(
+            quadrants.iter().all(|&n| n > 70),
+            "directions {quadrants:?}"
+        );
+        let n = (0..2000)
+            .filter(|&s| ExpertPolicy::draw_misaim(0.5, s).is_some())
+            .count();
+        assert!((900..1100).contains(&n), "{n} of 2000 at 0.5");
+        assert_eq!(
+            ExpertPolicy::draw_misaim(1.0, 7),
+            ExpertPolicy::draw_misaim(1.0, 7)
+        );
+        assert_ne!(
+            ExpertPolicy::draw_misaim(1.0, 7),
+            ExpertPolicy::draw_misaim(1.0, 8)
+        );
+        // Its own stream: whether an episode misaims does not decide whether it misses.
+        let both = (0..2000)
+            .filter(|&s| {
+                ExpertPolicy::draw_misaim(0.5, s).is_some()
+                    && ExpertPolicy::draw_miss(0.5, s).is_some()
+            })
+            .count();
+        assert!((400..600).contains(&both), "{both} of 2000 both");
     }
 
     #[test]
@@ -389,10 +470,11 @@ mod tests {
         assert_eq!(ExpertPolicy::default().id().checkpoint, None);
         let id = ExpertPolicy::with_grip_rise(0.002)
             .with_deliberate_miss(0.5)
+            .with_misaim(0.25)
             .id();
         assert_eq!(
             id.checkpoint.as_deref(),
-            Some("grip-rise 0.002 m, deliberate miss 0.5")
+            Some("grip-rise 0.002 m, deliberate miss 0.5, misaim 0.25")
         );
     }
 }

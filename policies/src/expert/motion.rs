@@ -129,6 +129,10 @@ pub struct MotionParams {
     pub stuck_steps: usize,
     /// A first grasp aimed to miss, for recovery demonstrations (None: every grasp aims true).
     pub miss: Option<Miss>,
+    /// A first approach aimed this far beside the grasp point (world x and y, m), for
+    /// correction demonstrations: the arm arrives above the wrong spot, then moves over the
+    /// toy at the approach height and descends (None: every approach aims true).
+    pub misaim: Option<[f64; 2]>,
 }
 
 /// A deliberate miss of the first grasp: the fingers close clear of the toy's top, the lift
@@ -184,6 +188,7 @@ impl Default for MotionParams {
             waypoint_budget: 40,
             stuck_steps: 10,
             miss: None,
+            misaim: None,
         }
     }
 }
@@ -268,6 +273,8 @@ pub struct PickPlace {
     slide: f64,
     /// The deliberate miss closed on the toy after all (it lifted it).
     miss_caught: bool,
+    /// The misaimed first approach ([`MotionParams::misaim`]) has arrived beside the toy.
+    misaim_done: bool,
 }
 
 impl PickPlace {
@@ -309,6 +316,7 @@ impl PickPlace {
             spin: 0.0,
             slide: 0.0,
             miss_caught: false,
+            misaim_done: false,
         })
     }
 
@@ -333,6 +341,12 @@ impl PickPlace {
         self.p.miss.is_some() && self.regrasps == 0 && !self.miss_caught
     }
 
+    /// Whether the current approach is the misaimed one ([`MotionParams::misaim`]): true from
+    /// the start until the arm arrives above the wrong spot.
+    pub fn misaiming(&self) -> bool {
+        self.p.misaim.is_some() && !self.misaim_done
+    }
+
     /// Whether the deliberate miss lifted the toy after all, so that no recovery follows.
     pub fn miss_caught(&self) -> bool {
         self.miss_caught
@@ -343,13 +357,22 @@ impl PickPlace {
         loop {
             let before = self.stage;
             let action = self.act_in_stage(world)?;
-            if self.stage == before || action.is_some() {
+            // A stage entered afresh (a new one, or the approach again after a misaim) acts
+            // this step; one that stays put has finished the move.
+            let entered = self.stage != before || self.steps_in_stage == 0;
+            if action.is_some() || !entered {
                 return Ok(action);
             }
         }
     }
 
     fn advance(&mut self) {
+        // Arrived above the wrong spot: approach again, over the toy this time.
+        if self.stage == Stage::Approach && self.misaiming() {
+            self.misaim_done = true;
+            self.enter(Stage::Approach);
+            return;
+        }
         if self.stage == Stage::Lift && self.missing() {
             self.miss_caught = true;
         }
@@ -633,6 +656,10 @@ impl PickPlace {
                     self.grasp_z
                 };
                 let (mut x, mut y, mut z_world) = (point_world.x, point_world.y, z_world);
+                if let Some(o) = self.p.misaim.filter(|_| self.misaiming()) {
+                    x += o[0];
+                    y += o[1];
+                }
                 if let Some(m) = self.p.miss.filter(|_| self.missing()) {
                     x += m.aside[0];
                     y += m.aside[1];
