@@ -285,22 +285,36 @@ fn action_noise_is_executed_and_the_labels_stay_the_experts() {
     let _ = std::fs::remove_dir_all(&noisy_dir);
 }
 
+/// The carrot episode collected plainly and with one expert variant at chance 1 (`option`,
+/// as collect.json names it, set by `vary`): both kept, the same layout.
+fn plain_and_varied(
+    option: &str,
+    vary: impl FnOnce(&mut CollectOptions),
+) -> (
+    sinkbench_bench::dataset::Episode,
+    sinkbench_bench::dataset::Episode,
+) {
+    let mut opts = one_untracked_carrot();
+    let plain_dir = out(&format!("{option}-plain"));
+    collect(&opts, assets(), 2, None, &plain_dir).unwrap();
+    vary(&mut opts);
+    let varied_dir = out(&format!("{option}-varied"));
+    let s = collect(&opts, assets(), 2, None, &varied_dir).unwrap();
+    assert!(s.complete && s.episodes == 1, "the variant episode is kept: {s:?}");
+    let text = std::fs::read_to_string(varied_dir.join("collect.json")).unwrap();
+    assert!(text.contains(&format!("\"{option}\": 1.0")), "{text}");
+    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
+    let (plain, varied) = (first(&plain_dir), first(&varied_dir));
+    assert_eq!(plain.seed, varied.seed);
+    let _ = std::fs::remove_dir_all(&plain_dir);
+    let _ = std::fs::remove_dir_all(&varied_dir);
+    (plain, varied)
+}
+
 #[test]
 fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
-    let mut opts = one_untracked_carrot();
-    let plain_dir = out("miss-plain");
-    collect(&opts, assets(), 2, None, &plain_dir).unwrap();
-    opts.deliberate_miss = 1.0;
-    let miss_dir = out("miss-miss");
-    let s = collect(&opts, assets(), 2, None, &miss_dir).unwrap();
-    assert!(s.complete && s.episodes == 1, "the expert recovers: {s:?}");
-    let text = std::fs::read_to_string(miss_dir.join("collect.json")).unwrap();
-    assert!(text.contains("\"deliberate_miss\": 1.0"), "{text}");
-
-    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
-    let (plain, miss) = (first(&plain_dir), first(&miss_dir));
+    let (plain, miss) = plain_and_varied("deliberate_miss", |o| o.deliberate_miss = 1.0);
     // The same layout, the same step limit: the miss's steps are what is missing.
-    assert_eq!(plain.seed, miss.seed);
     assert!(
         miss.frames.len() + 5 < plain.frames.len(),
         "{} frames against {}",
@@ -332,25 +346,11 @@ fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
         (regrasp - plain_grasp).abs() < 0.01,
         "regrasped at {regrasp} m, grasped at {plain_grasp} m"
     );
-    let _ = std::fs::remove_dir_all(&plain_dir);
-    let _ = std::fs::remove_dir_all(&miss_dir);
 }
 
 #[test]
 fn a_misaimed_approach_is_left_out_and_its_correction_kept() {
-    let mut opts = one_untracked_carrot();
-    let plain_dir = out("misaim-plain");
-    collect(&opts, assets(), 2, None, &plain_dir).unwrap();
-    opts.misaim = 1.0;
-    let aim_dir = out("misaim-aim");
-    let s = collect(&opts, assets(), 2, None, &aim_dir).unwrap();
-    assert!(s.complete && s.episodes == 1, "the expert corrects: {s:?}");
-    let text = std::fs::read_to_string(aim_dir.join("collect.json")).unwrap();
-    assert!(text.contains("\"misaim\": 1.0"), "{text}");
-
-    let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
-    let (plain, aim) = (first(&plain_dir), first(&aim_dir));
-    assert_eq!(plain.seed, aim.seed);
+    let (plain, aim) = plain_and_varied("misaim", |o| o.misaim = 1.0);
     let close = |frames: &[sinkbench_bench::dataset::FrameRow]| {
         frames
             .iter()
@@ -382,6 +382,4 @@ fn a_misaimed_approach_is_left_out_and_its_correction_kept() {
     let off = ((regrasp[0] - grasp[0]).powi(2) + (regrasp[1] - grasp[1]).powi(2)).sqrt();
     assert!(off < 0.005, "closed {off} m from the true grasp");
     assert!((regrasp[2] - grasp[2]).abs() < 0.005);
-    let _ = std::fs::remove_dir_all(&plain_dir);
-    let _ = std::fs::remove_dir_all(&aim_dir);
 }

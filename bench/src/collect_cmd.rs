@@ -86,24 +86,20 @@ pub fn run(args: &CollectArgs) -> Result<()> {
         args.action_noise == 0.0 || args.embodiment == EmbodimentKind::Robot,
         "--action-noise is for robot demonstrations: a human video has no actions to label\nhint: leave it out with --embodiment hand"
     );
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&args.deliberate_miss),
-        "--deliberate-miss {}: must be a chance between 0 and 1\nhint: 0.5 gives half the episodes a missed first grasp",
-        args.deliberate_miss
-    );
-    anyhow::ensure!(
-        args.deliberate_miss == 0.0 || args.embodiment == EmbodimentKind::Robot,
-        "--deliberate-miss is for robot demonstrations: a hand has no gripper to miss with\nhint: leave it out with --embodiment hand"
-    );
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&args.misaim),
-        "--misaim {}: must be a chance between 0 and 1\nhint: 0.5 gives half the episodes a misaimed first approach",
-        args.misaim
-    );
-    anyhow::ensure!(
-        args.misaim == 0.0 || args.embodiment == EmbodimentKind::Robot,
-        "--misaim is for robot demonstrations: the hand's videos show no corrections\nhint: leave it out with --embodiment hand"
-    );
+    check_robot_chance(
+        "--deliberate-miss",
+        args.deliberate_miss,
+        args.embodiment,
+        "a missed first grasp",
+        "a hand has no gripper to miss with",
+    )?;
+    check_robot_chance(
+        "--misaim",
+        args.misaim,
+        args.embodiment,
+        "a misaimed first approach",
+        "the hand's videos show no corrections",
+    )?;
     let assets = SimAssets::load_default().context("loading assets")?;
     let opts = CollectOptions {
         suites: args.suite.clone(),
@@ -235,4 +231,25 @@ fn parse_task_episodes(s: &str) -> Result<(String, u32), String> {
         .parse()
         .map_err(|_| format!("`{s}`: the count `{n}` is not a whole number"))?;
     Ok((id.to_string(), n))
+}
+
+/// A robot-only chance per episode (`--deliberate-miss`, `--misaim`): between 0 and 1, and 0
+/// for hand videos. `what` names what the chance gives an episode; `why_not_hand` says why a
+/// hand cannot have it.
+fn check_robot_chance(
+    flag: &str,
+    chance: f64,
+    embodiment: EmbodimentKind,
+    what: &str,
+    why_not_hand: &str,
+) -> Result<()> {
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&chance),
+        "{flag} {chance}: must be a chance between 0 and 1\nhint: 0.5 gives half the episodes {what}"
+    );
+    anyhow::ensure!(
+        chance == 0.0 || embodiment == EmbodimentKind::Robot,
+        "{flag} is for robot demonstrations: {why_not_hand}\nhint: leave it out with --embodiment hand"
+    );
+    Ok(())
 }

@@ -418,7 +418,7 @@ mod tests {
     }
 
     #[test]
-    fn a_misaim_is_drawn_with_its_chance_within_its_ring_and_seed() {
+    fn a_misaim_is_drawn_with_its_chance_within_its_ring() {
         assert!((0..200).all(|s| ExpertPolicy::draw_misaim(0.0, s).is_none()));
         let mut quadrants = [0; 4];
         for s in 0..400 {
@@ -435,14 +435,6 @@ mod tests {
             .filter(|&s| ExpertPolicy::draw_misaim(0.5, s).is_some())
             .count();
         assert!((900..1100).contains(&n), "{n} of 2000 at 0.5");
-        assert_eq!(
-            ExpertPolicy::draw_misaim(1.0, 7),
-            ExpertPolicy::draw_misaim(1.0, 7)
-        );
-        assert_ne!(
-            ExpertPolicy::draw_misaim(1.0, 7),
-            ExpertPolicy::draw_misaim(1.0, 8)
-        );
         // Its own stream: whether an episode misaims does not decide whether it misses.
         let both = (0..2000)
             .filter(|&s| {
@@ -454,15 +446,13 @@ mod tests {
     }
 
     #[test]
-    fn a_miss_follows_its_trial_seed() {
-        assert_eq!(
-            ExpertPolicy::draw_miss(1.0, 7),
-            ExpertPolicy::draw_miss(1.0, 7)
-        );
-        assert_ne!(
-            ExpertPolicy::draw_miss(1.0, 7),
-            ExpertPolicy::draw_miss(1.0, 8)
-        );
+    fn a_miss_and_a_misaim_follow_their_trial_seed() {
+        let miss = |s| ExpertPolicy::draw_miss(1.0, s);
+        let aim = |s| ExpertPolicy::draw_misaim(1.0, s);
+        assert_eq!(miss(7), miss(7));
+        assert_ne!(miss(7), miss(8));
+        assert_eq!(aim(7), aim(7));
+        assert_ne!(aim(7), aim(8));
     }
 
     #[test]
