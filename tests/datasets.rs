@@ -300,7 +300,10 @@ fn plain_and_varied(
     vary(&mut opts);
     let varied_dir = out(&format!("{option}-varied"));
     let s = collect(&opts, assets(), 2, None, &varied_dir).unwrap();
-    assert!(s.complete && s.episodes == 1, "the variant episode is kept: {s:?}");
+    assert!(
+        s.complete && s.episodes == 1,
+        "the variant episode is kept: {s:?}"
+    );
     let text = std::fs::read_to_string(varied_dir.join("collect.json")).unwrap();
     assert!(text.contains(&format!("\"{option}\": 1.0")), "{text}");
     let first = |d: &Path| Dataset::open(d).unwrap().episode(0).unwrap();
