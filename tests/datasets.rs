@@ -314,6 +314,20 @@ fn plain_and_varied(
     (plain, varied)
 }
 
+/// The state of the first frame whose action closes the gripper.
+fn first_close(frames: &[sinkbench_bench::dataset::FrameRow]) -> [f32; 7] {
+    frames
+        .iter()
+        .find(|f| f.action.unwrap()[6] == 0.0)
+        .map(|f| f.state)
+        .expect("a frame that closes the gripper")
+}
+
+/// Horizontal distance between two states' end-effector positions (m).
+fn horizontal(a: &[f32; 7], b: &[f32; 7]) -> f32 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 #[test]
 fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
     let (plain, miss) = plain_and_varied("deliberate_miss", |o| o.deliberate_miss = 1.0);
@@ -330,21 +344,14 @@ fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
     let a0 = f0.action.unwrap();
     assert!(a0[6] == 1.0 && a0[..3] == [0.0; 3], "{a0:?}");
     // Shut higher than the true grasp closes: over the toy, not on it.
-    let closed_z = |frames: &[sinkbench_bench::dataset::FrameRow]| {
-        frames
-            .iter()
-            .find(|f| f.action.unwrap()[6] == 0.0)
-            .map(|f| f.state[2])
-            .unwrap()
-    };
-    let plain_grasp = closed_z(&plain.frames);
+    let plain_grasp = first_close(&plain.frames)[2];
     assert!(
         f0.state[2] > plain_grasp + 0.01,
         "missed at {} m, grasped at {plain_grasp} m",
         f0.state[2]
     );
     // And then the toy is grasped after all: a later close at about the true height.
-    let regrasp = closed_z(&miss.frames);
+    let regrasp = first_close(&miss.frames)[2];
     assert!(
         (regrasp - plain_grasp).abs() < 0.01,
         "regrasped at {regrasp} m, grasped at {plain_grasp} m"
@@ -354,18 +361,11 @@ fn a_deliberate_miss_is_left_out_and_its_recovery_kept() {
 #[test]
 fn a_misaimed_approach_is_left_out_and_its_correction_kept() {
     let (plain, aim) = plain_and_varied("misaim", |o| o.misaim = 1.0);
-    let close = |frames: &[sinkbench_bench::dataset::FrameRow]| {
-        frames
-            .iter()
-            .find(|f| f.action.unwrap()[6] == 0.0)
-            .map(|f| f.state)
-            .unwrap()
-    };
-    let grasp = close(&plain.frames);
+    let grasp = first_close(&plain.frames);
     // It begins above the wrong spot, 15 to 40 mm beside the grasp, fingers open, high over
     // the toy: the approach that brought it there is left out.
     let f0 = &aim.frames[0];
-    let aside = ((f0.state[0] - grasp[0]).powi(2) + (f0.state[1] - grasp[1]).powi(2)).sqrt();
+    let aside = horizontal(&f0.state, &grasp);
     assert!((0.012..0.045).contains(&aside), "begins {aside} m aside");
     assert!(f0.state[6] > 0.9, "gripper opening {}", f0.state[6]);
     assert!(
@@ -381,8 +381,8 @@ fn a_misaimed_approach_is_left_out_and_its_correction_kept() {
     assert!(along > 0.95, "first action {a0:?} against the way {to:?}");
     assert!(a0[2].abs() < 0.005 && a0[6] == 1.0, "{a0:?}");
     // And it closes where the true grasp closes.
-    let regrasp = close(&aim.frames);
-    let off = ((regrasp[0] - grasp[0]).powi(2) + (regrasp[1] - grasp[1]).powi(2)).sqrt();
+    let regrasp = first_close(&aim.frames);
+    let off = horizontal(&regrasp, &grasp);
     assert!(off < 0.005, "closed {off} m from the true grasp");
     assert!((regrasp[2] - grasp[2]).abs() < 0.005);
 }
