@@ -174,4 +174,71 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("seed of a collected episode"), "{err}");
+
+    // A fresh machine with the committed results and no data or checkpoints: with every
+    // evaluation done, nothing is regenerated.
+    std::fs::remove_dir_all(&opts.data).unwrap();
+    std::fs::remove_dir_all(&opts.checkpoints).unwrap();
+    run(&opts, assets(), false).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap(),
+        stages
+    );
+    assert!(!opts.data.exists() && !opts.checkpoints.exists());
+
+    // One evaluation still to run there: the data and that arm's model are made again, bit
+    // for bit (the same checkpoint hash, the same trials), and no other model is.
+    let key = |r: &sinkbench_bench::results::rows::TrialRow| {
+        (r.seed, r.checkpoint.clone(), r.score.to_bits(), r.steps)
+    };
+    let eval_dir = opts.out.join("evals").join("rad-s0");
+    let before: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
+        .unwrap()
+        .iter()
+        .map(key)
+        .collect();
+    std::fs::remove_dir_all(&eval_dir).unwrap();
+    let kept: String = stages
+        .lines()
+        .filter(|l| !l.contains("\"eval/rad-s0\"") && !l.contains("\"report\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(opts.out.join("stages.jsonl"), &kept).unwrap();
+    run(&opts, assets(), false).unwrap();
+    let after: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
+        .unwrap()
+        .iter()
+        .map(key)
+        .collect();
+    assert_eq!(after, before);
+    let text = std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap();
+    let added: Vec<serde_json::Value> = text[kept.len()..]
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let names: Vec<(&str, bool)> = added
+        .iter()
+        .map(|v| {
+            (
+                v["stage"].as_str().unwrap(),
+                v["regenerated"].as_bool().unwrap_or(false),
+            )
+        })
+        .collect();
+    assert_eq!(
+        names,
+        [
+            ("data/robot", true),
+            ("data/hand", true),
+            ("train/rad-s0", true),
+            ("eval/rad-s0", false),
+            ("report", false)
+        ]
+    );
+    assert!(!opts.checkpoints.join("ecot-s0").exists());
+    let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
+    assert!(
+        report.contains("| train/rad-s0 (regenerated) |"),
+        "{report}"
+    );
 }

@@ -7,7 +7,10 @@
 //! `OUT/stages.jsonl` with its wall time, so a later sitting, on this machine or another,
 //! redoes only what is missing. Datasets and checkpoints go under `--data` and
 //! `--checkpoints`; the small outputs (each evaluation's trials.csv and summaries, the report,
-//! the plots) under `OUT`, to be committed as they finish.
+//! the plots) under `OUT`, to be committed as they finish. On a fresh machine, with OUT
+//! committed and `--data`, `--checkpoints` empty, a dataset or a model that is recorded as
+//! done is regenerated (bit for bit, from its seeds) only where an evaluation still to run
+//! needs it, and the regeneration is recorded as such.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -215,32 +218,44 @@ pub struct StageRecord {
     pub wall_s: f64,
     /// Where it ran.
     pub machine: String,
+    /// A dataset or a model made again on a machine that lacked it (same seeds, same bytes);
+    /// the stage's first record keeps its cost.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub regenerated: bool,
 }
 
-fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
+/// Every record of stages.jsonl, in order.
+fn records(out: &Path) -> Result<Vec<StageRecord>> {
     let path = out.join("stages.jsonl");
     if !path.exists() {
-        return Ok(BTreeMap::new());
+        return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(&path)?;
-    let mut map = BTreeMap::new();
+    let mut all = Vec::new();
     for (k, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         match serde_json::from_str::<StageRecord>(line) {
-            Ok(r) => {
-                map.insert(r.stage.clone(), r);
-            }
+            Ok(r) => all.push(r),
             // A line cut by a kill: the stage is redone (each resumes itself).
             Err(_) if k + 1 == text.lines().count() => {}
             Err(e) => bail!("{}:{}: {e}", path.display(), k + 1),
         }
     }
+    Ok(all)
+}
+
+/// The stages done, each with its first record (what it cost).
+fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
+    let mut map = BTreeMap::new();
+    for r in records(out)? {
+        map.entry(r.stage.clone()).or_insert(r);
+    }
     Ok(map)
 }
 
-fn record(out: &Path, stage: &str, wall_s: f64) -> Result<()> {
+fn record(out: &Path, stage: &str, wall_s: f64, regenerated: bool) -> Result<()> {
     let machine = format!(
         "{} cores, {}",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -250,6 +265,7 @@ fn record(out: &Path, stage: &str, wall_s: f64) -> Result<()> {
         stage: stage.into(),
         wall_s,
         machine,
+        regenerated,
     })?;
     let mut f = std::fs::OpenOptions::new()
         .create(true)
@@ -270,7 +286,31 @@ fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> R
     }
     let t0 = Instant::now();
     f().with_context(|| format!("stage {name}"))?;
-    record(out, name, t0.elapsed().as_secs_f64())
+    record(out, name, t0.elapsed().as_secs_f64(), false)
+}
+
+/// Runs `stage` whose output (a dataset, a checkpoint) regenerates from its seeds: when it is
+/// not recorded as done, or when it is but its output is not `present` on this machine and a
+/// stage still to run `needed`s it.
+fn regenerable(
+    out: &Path,
+    name: &str,
+    present: bool,
+    needed: bool,
+    log: bool,
+    f: impl FnOnce() -> Result<()>,
+) -> Result<()> {
+    let done = finished(out)?.contains_key(name);
+    if done && (present || !needed) {
+        return Ok(());
+    }
+    if log {
+        let again = if done { " (regenerating)" } else { "" };
+        eprintln!("experiment: {name}{again} ...");
+    }
+    let t0 = Instant::now();
+    f().with_context(|| format!("stage {name}"))?;
+    record(out, name, t0.elapsed().as_secs_f64(), done)
 }
 
 /// Runs the whole experiment (what is not done yet).
@@ -278,6 +318,13 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
     std::fs::create_dir_all(&opts.out)?;
     let robot = opts.data.join("robot");
     let hand = opts.data.join("hand");
+    let done = finished(&opts.out)?;
+    let arms = opts.arms();
+    // The arms whose evaluation is still to run need their model, and so the data.
+    let pending: Vec<&Arm> = arms
+        .iter()
+        .filter(|a| !done.contains_key(&format!("eval/{}", a.name())))
+        .collect();
     for (name, embodiment, suite, tasks, seed, dir) in [
         (
             "data/robot",
@@ -304,41 +351,53 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 .collect(),
             _ => BTreeMap::new(),
         };
-        stage(&opts.out, name, progress, || {
-            let c = CollectOptions {
-                suites: vec![suite.clone()],
-                tasks: tasks.clone(),
-                embodiment,
-                episodes_per_task: opts.episodes_per_task,
-                max_attempts: 2 * opts.episodes_per_task + 2,
-                seed,
-                track_noise_px: 2.0,
-                track_noise_m: 0.003,
-                grip_rise: 0.0,
-                action_noise: 0.0,
-                deliberate_miss: 0.0,
-                misaim: 0.0,
-                task_episodes,
-            };
-            let s = collect(&c, assets, opts.jobs, None, dir)?;
-            if !s.complete {
-                bail!("{}: the collection did not finish", dir.display());
-            }
-            Ok(())
-        })?;
+        regenerable(
+            &opts.out,
+            name,
+            dir.exists(),
+            !pending.is_empty(),
+            progress,
+            || {
+                let c = CollectOptions {
+                    suites: vec![suite.clone()],
+                    tasks: tasks.clone(),
+                    embodiment,
+                    episodes_per_task: opts.episodes_per_task,
+                    max_attempts: 2 * opts.episodes_per_task + 2,
+                    seed,
+                    track_noise_px: 2.0,
+                    track_noise_m: 0.003,
+                    grip_rise: 0.0,
+                    action_noise: 0.0,
+                    deliberate_miss: 0.0,
+                    misaim: 0.0,
+                    task_episodes,
+                };
+                let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+                let s = collect(&c, assets, opts.jobs.min(cores), None, dir)?;
+                if !s.complete {
+                    bail!("{}: the collection did not finish", dir.display());
+                }
+                Ok(())
+            },
+        )?;
     }
-    check_layouts_distinct(opts, assets, &[&robot, &hand])?;
+    if !pending.is_empty() {
+        check_layouts_distinct(opts, assets, &[&robot, &hand])?;
+    }
     let device = crate::policy_spec::model_device(&opts.device)?;
-    for arm in opts.arms() {
+    for arm in &arms {
         let ckpt = opts.checkpoints.join(arm.name());
-        stage(
+        regenerable(
             &opts.out,
             &format!("train/{}", arm.name()),
+            ckpt.join("model.safetensors").exists(),
+            pending.iter().any(|p| p.name() == arm.name()),
             progress,
-            || train_arm(opts, &arm, &robot, &hand, &ckpt, &device, progress),
+            || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
         )?;
         stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
-            eval_arm(opts, &arm, &ckpt, assets)
+            eval_arm(opts, arm, &ckpt, assets)
         })?;
     }
     stage(&opts.out, "report", progress, || report(opts, assets))?;
@@ -502,10 +561,11 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
-    md.push_str("\n## Stages\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
-    for r in finished(&opts.out)?.values() {
+    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
+    for r in records(&opts.out)? {
+        let again = if r.regenerated { " (regenerated)" } else { "" };
         md.push_str(&format!(
-            "| {} | {:.0} | {} |\n",
+            "| {}{again} | {:.0} | {} |\n",
             r.stage, r.wall_s, r.machine
         ));
     }

@@ -33,7 +33,7 @@ pub struct RadArgs {
     #[arg(long = "config", value_enum, default_value = "small")]
     pub size: ModelSize,
     /// Training steps per model.
-    #[arg(long, default_value_t = 900)]
+    #[arg(long, default_value_t = 1200)]
     pub steps: usize,
     /// Frames per batch.
     #[arg(long, default_value_t = 16)]
@@ -75,8 +75,9 @@ pub struct RadArgs {
     /// Cap on generated tokens at evaluation.
     #[arg(long)]
     pub max_new_tokens: Option<usize>,
-    /// Parallel trials (and data collection jobs).
-    #[arg(long, default_value_t = 2)]
+    /// Parallel trials, batched into one model call a step (collection runs at most one job
+    /// per core). 32 at once cost a third less than 8 here (docs/experiment-rad.md).
+    #[arg(long, default_value_t = 32)]
     pub jobs: usize,
     /// cpu or cuda[:N].
     #[arg(long, default_value = "cpu")]
@@ -86,8 +87,13 @@ pub struct RadArgs {
     #[arg(long, value_delimiter = ',', default_value = "2.5,6")]
     pub scaling: Vec<String>,
     /// The reasoning arms' chain (`train --chain`): the tags kept, or `full` for ECoT's
-    /// eight.
-    #[arg(long, value_parser = ChainTags::parse_list, default_value = "full")]
+    /// eight. The default drops the plan and the REASONING sentences: fewer tokens to train
+    /// on and to generate at every step (docs/experiment-rad.md).
+    #[arg(
+        long,
+        value_parser = ChainTags::parse_list,
+        default_value = "task,objects,subtask,move,gripper"
+    )]
     pub chain: ChainTags,
 }
 
