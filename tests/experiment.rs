@@ -130,6 +130,16 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             assert_eq!(chain, Some(4), "{arm}");
         }
     }
+    // Each model's curves are kept beside the evaluations, as the checkpoint has them.
+    for arm in &arms {
+        let kept = opts.out.join("train").join(arm);
+        assert_eq!(
+            std::fs::read(kept.join("loss.csv")).unwrap(),
+            std::fs::read(opts.checkpoints.join(arm).join("train/loss.csv")).unwrap(),
+            "{arm}"
+        );
+        assert!(kept.join("loss.png").exists() && kept.join("options.json").exists());
+    }
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     for arm in &arms {
         assert!(report.contains(arm.as_str()), "{arm} in the report");

@@ -7,7 +7,8 @@
 //! `OUT/stages.jsonl` with its wall time, so a later sitting, on this machine or another,
 //! redoes only what is missing. Datasets and checkpoints go under `--data` and
 //! `--checkpoints`; the small outputs (each evaluation's trials.csv and summaries, the report,
-//! the plots) under `OUT`, to be committed as they finish. On a fresh machine, with OUT
+//! the plots, each model's loss curves under `OUT/train/`) under `OUT`, to be committed as
+//! they finish. On a fresh machine, with OUT
 //! committed and `--data`, `--checkpoints` empty, a dataset or a model that is recorded as
 //! done is regenerated (bit for bit, from its seeds) only where an evaluation still to run
 //! needs it, and the regeneration is recorded as such.
@@ -396,11 +397,26 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
             progress,
             || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
         )?;
+        keep_curves(&ckpt, &opts.out.join("train").join(arm.name()))?;
         stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
             eval_arm(opts, arm, &ckpt, assets)
         })?;
     }
     stage(&opts.out, "report", progress, || report(opts, assets))?;
+    Ok(())
+}
+
+/// Copies a trained model's loss curves and options (small files) from its checkpoint,
+/// when this machine has it, into `dir` under OUT, to be committed with the evaluations.
+fn keep_curves(ckpt: &Path, dir: &Path) -> Result<()> {
+    for name in ["loss.csv", "loss.png", "options.json"] {
+        let from = ckpt.join("train").join(name);
+        if from.exists() {
+            std::fs::create_dir_all(dir)?;
+            std::fs::copy(&from, dir.join(name))
+                .with_context(|| format!("copying {}", from.display()))?;
+        }
+    }
     Ok(())
 }
 
