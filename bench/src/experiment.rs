@@ -8,10 +8,9 @@
 //! redoes only what is missing. Datasets and checkpoints go under `--data` and
 //! `--checkpoints`; the small outputs (each evaluation's trials.csv and summaries, the report,
 //! the plots, each model's loss curves under `OUT/train/`) under `OUT`, to be committed as
-//! they finish. On a fresh machine, with OUT
-//! committed and `--data`, `--checkpoints` empty, a dataset or a model that is recorded as
-//! done is regenerated (bit for bit, from its seeds) only where an evaluation still to run
-//! needs it, and the regeneration is recorded as such.
+//! they finish. On a fresh machine, with OUT committed and `--data`, `--checkpoints` empty, a
+//! dataset or a model that is recorded as done is regenerated (bit for bit, from its seeds)
+//! only where an evaluation still to run needs it, and the regeneration is recorded as such.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -279,15 +278,7 @@ fn record(out: &Path, stage: &str, wall_s: f64, regenerated: bool) -> Result<()>
 
 /// Runs `stage` unless stages.jsonl says it is done.
 fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> Result<()> {
-    if finished(out)?.contains_key(name) {
-        return Ok(());
-    }
-    if log {
-        eprintln!("experiment: {name} ...");
-    }
-    let t0 = Instant::now();
-    f().with_context(|| format!("stage {name}"))?;
-    record(out, name, t0.elapsed().as_secs_f64(), false)
+    regenerable(out, name, true, false, log, f)
 }
 
 /// Runs `stage` whose output (a dataset, a checkpoint) regenerates from its seeds: when it is
@@ -321,11 +312,9 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
     let hand = opts.data.join("hand");
     let done = finished(&opts.out)?;
     let arms = opts.arms();
-    // The arms whose evaluation is still to run need their model, and so the data.
-    let pending: Vec<&Arm> = arms
-        .iter()
-        .filter(|a| !done.contains_key(&format!("eval/{}", a.name())))
-        .collect();
+    // An arm whose evaluation is still to run needs its model, and so the data.
+    let pending = |a: &Arm| !done.contains_key(&format!("eval/{}", a.name()));
+    let any_pending = arms.iter().any(pending);
     for (name, embodiment, suite, tasks, seed, dir) in [
         (
             "data/robot",
@@ -352,38 +341,31 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 .collect(),
             _ => BTreeMap::new(),
         };
-        regenerable(
-            &opts.out,
-            name,
-            dir.exists(),
-            !pending.is_empty(),
-            progress,
-            || {
-                let c = CollectOptions {
-                    suites: vec![suite.clone()],
-                    tasks: tasks.clone(),
-                    embodiment,
-                    episodes_per_task: opts.episodes_per_task,
-                    max_attempts: 2 * opts.episodes_per_task + 2,
-                    seed,
-                    track_noise_px: 2.0,
-                    track_noise_m: 0.003,
-                    grip_rise: 0.0,
-                    action_noise: 0.0,
-                    deliberate_miss: 0.0,
-                    misaim: 0.0,
-                    task_episodes,
-                };
-                let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-                let s = collect(&c, assets, opts.jobs.min(cores), None, dir)?;
-                if !s.complete {
-                    bail!("{}: the collection did not finish", dir.display());
-                }
-                Ok(())
-            },
-        )?;
+        regenerable(&opts.out, name, dir.exists(), any_pending, progress, || {
+            let c = CollectOptions {
+                suites: vec![suite.clone()],
+                tasks: tasks.clone(),
+                embodiment,
+                episodes_per_task: opts.episodes_per_task,
+                max_attempts: 2 * opts.episodes_per_task + 2,
+                seed,
+                track_noise_px: 2.0,
+                track_noise_m: 0.003,
+                grip_rise: 0.0,
+                action_noise: 0.0,
+                deliberate_miss: 0.0,
+                misaim: 0.0,
+                task_episodes,
+            };
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let s = collect(&c, assets, opts.jobs.min(cores), None, dir)?;
+            if !s.complete {
+                bail!("{}: the collection did not finish", dir.display());
+            }
+            Ok(())
+        })?;
     }
-    if !pending.is_empty() {
+    if any_pending {
         check_layouts_distinct(opts, assets, &[&robot, &hand])?;
     }
     let device = crate::policy_spec::model_device(&opts.device)?;
@@ -393,7 +375,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
             &opts.out,
             &format!("train/{}", arm.name()),
             ckpt.join("model.safetensors").exists(),
-            pending.iter().any(|p| p.name() == arm.name()),
+            pending(arm),
             progress,
             || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
         )?;
