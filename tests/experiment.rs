@@ -8,7 +8,7 @@ mod common;
 use std::path::PathBuf;
 
 use common::assets;
-use sinkbench_bench::experiment::{check_layouts_distinct, run, ExperimentOptions, Scaling};
+use sinkbench_bench::experiment::{self, check_layouts_distinct, run, ExperimentOptions, Scaling};
 use sinkbench_bench::results::rows::read_rows;
 use sinkbench_bench::train::ModelSize;
 
@@ -158,6 +158,14 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     ] {
         assert!(report.contains(section), "{section} in:\n{report}");
     }
+    assert!(!report.contains("Interim"), "{report}");
+    // Power is for the report's comparisons, each arm's seeds pooled, not for every pair of
+    // models.
+    assert!(
+        report.contains("| axis | task | rad | ecot | difference | trials needed |"),
+        "{report}"
+    );
+    assert!(!report.contains("| axis | task | ecot-s0 |"), "{report}");
     assert!(opts.out.join("report-axes.png").exists() && opts.out.join("report-axes.svg").exists());
     // A rerun finds every stage done and redoes none.
     let stages = std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap();
@@ -214,6 +222,18 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(opts.out.join("stages.jsonl"), &kept).unwrap();
+    // Meanwhile the report is an interim one, over the models evaluated, naming the missing.
+    experiment::report(&opts, assets()).unwrap();
+    let interim = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
+    assert!(
+        interim.contains("**Interim report**: 6 of 7 models evaluated; still to run: rad-s0."),
+        "{interim}"
+    );
+    assert!(!interim.contains("**rad** against **ecot**"), "{interim}");
+    assert!(
+        interim.contains("**ecot-gt** against **ecot**"),
+        "{interim}"
+    );
     run(&opts, assets(), false).unwrap();
     let after: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
         .unwrap()
@@ -247,6 +267,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     );
     assert!(!opts.checkpoints.join("ecot-s0").exists());
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
+    assert!(!report.contains("Interim"), "{report}");
     assert!(
         report.contains("| train/rad-s0 (regenerated) |"),
         "{report}"

@@ -276,14 +276,14 @@ fn record(out: &Path, stage: &str, wall_s: f64, regenerated: bool) -> Result<()>
     Ok(())
 }
 
-/// Runs `stage` unless stages.jsonl says it is done.
-fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> Result<()> {
+/// Runs `stage` unless stages.jsonl says it is done; whether it ran.
+fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> Result<bool> {
     regenerable(out, name, true, false, log, f)
 }
 
 /// Runs `stage` whose output (a dataset, a checkpoint) regenerates from its seeds: when it is
 /// not recorded as done, or when it is but its output is not `present` on this machine and a
-/// stage still to run `needed`s it.
+/// stage still to run `needed`s it. Whether it ran.
 fn regenerable(
     out: &Path,
     name: &str,
@@ -291,10 +291,10 @@ fn regenerable(
     needed: bool,
     log: bool,
     f: impl FnOnce() -> Result<()>,
-) -> Result<()> {
+) -> Result<bool> {
     let done = finished(out)?.contains_key(name);
     if done && (present || !needed) {
-        return Ok(());
+        return Ok(false);
     }
     if log {
         let again = if done { " (regenerating)" } else { "" };
@@ -302,7 +302,8 @@ fn regenerable(
     }
     let t0 = Instant::now();
     f().with_context(|| format!("stage {name}"))?;
-    record(out, name, t0.elapsed().as_secs_f64(), done)
+    record(out, name, t0.elapsed().as_secs_f64(), done)?;
+    Ok(true)
 }
 
 /// Runs the whole experiment (what is not done yet).
@@ -380,9 +381,13 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
             || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
         )?;
         keep_curves(&ckpt, &opts.out.join("train").join(arm.name()))?;
-        stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
+        let evaluated = stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
             eval_arm(opts, arm, &ckpt, assets)
         })?;
+        // An interim report over the arms evaluated so far, committed with each evaluation.
+        if evaluated {
+            report(opts, assets)?;
+        }
     }
     stage(&opts.out, "report", progress, || report(opts, assets))?;
     Ok(())
@@ -525,12 +530,20 @@ pub fn check_layouts_distinct(
     Ok(())
 }
 
-/// report.md (and its plots) over every arm's evaluation.
-fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
+/// report.md (and its plots) over every arm's evaluation; while some are still to run, an
+/// interim one over those done, saying which are missing.
+pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     let mut runs: Vec<(String, Vec<TrialRow>)> = Vec::new();
     let mut grouped: Vec<ArmRuns> = Vec::new();
-    for arm in opts.arms() {
-        let rows = read_rows(&opts.out.join("evals").join(arm.name()).join("trials.csv"))?;
+    let mut missing = Vec::new();
+    let arms = opts.arms();
+    for arm in &arms {
+        let trials = opts.out.join("evals").join(arm.name()).join("trials.csv");
+        if !trials.exists() {
+            missing.push(arm.name());
+            continue;
+        }
+        let rows = read_rows(&trials)?;
         let group = arm.group();
         match grouped.iter_mut().find(|g| g.name == group) {
             Some(g) => g.seeds.push((arm.seed, rows.clone())),
@@ -551,11 +564,19 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
         .map(|(label, rows)| agreement::reference_key(label, rows, None))
         .collect();
     let mut md = String::from("# The RAD experiment in simulation\n\n");
+    if !missing.is_empty() {
+        md.push_str(&format!(
+            "**Interim report**: {} of {} models evaluated; still to run: {}. Every section covers the evaluated ones only.\n\n",
+            runs.len(),
+            arms.len(),
+            missing.join(", ")
+        ));
+    }
     md.push_str(&summary::markdown(&runs, &refs));
     md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
     md.push_str(&arms::comparisons_markdown(&grouped, COMPARISONS));
     md.push_str(&arms::reasoning_markdown(&grouped));
-    md.push_str(&agreement::power_markdown(&runs));
+    md.push_str(&power_section(&grouped));
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
@@ -570,6 +591,23 @@ fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     std::fs::write(opts.out.join("report.md"), md)?;
     plots::write_axis_plots(&opts.out, "report-axes", &runs)?;
     Ok(())
+}
+
+/// Power for the report's comparisons, each arm's seeds pooled (their trials together), so a
+/// cell's trial count is per arm over its seeds.
+fn power_section(grouped: &[ArmRuns]) -> String {
+    let pooled: Vec<(String, Vec<TrialRow>)> = grouped
+        .iter()
+        .map(|g| {
+            let rows = g
+                .seeds
+                .iter()
+                .flat_map(|(_, r)| r.iter().cloned())
+                .collect();
+            (g.name.clone(), rows)
+        })
+        .collect();
+    agreement::power_markdown_for(&pooled, COMPARISONS)
 }
 
 /// The scaling table: `ecot-gt` and `rad` of the first seed at 1x (the main arms) and at each

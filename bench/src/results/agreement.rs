@@ -131,47 +131,59 @@ pub fn agreement_markdown(
 /// The power section: for each pair of runs, per task and per axis, the two mean scores and
 /// the trials per arm a difference that size needs for p < 0.05 at 80% power.
 pub fn power_markdown(runs: &[(String, Vec<TrialRow>)]) -> String {
+    let mut pairs = Vec::new();
+    for a in 0..runs.len() {
+        for b in a + 1..runs.len() {
+            pairs.push((runs[a].0.as_str(), runs[b].0.as_str()));
+        }
+    }
+    power_markdown_for(runs, &pairs)
+}
+
+/// The power section for the listed pairs of run labels, (A, B): A's mean minus B's. A pair
+/// naming a run not in `runs` is left out.
+pub fn power_markdown_for(runs: &[(String, Vec<TrialRow>)], pairs: &[(&str, &str)]) -> String {
     let all = cells(runs);
     let mut s = String::new();
     let _ = writeln!(
         s,
         "\n## Power\n\nTrials per task per arm that a difference of the observed size needs for p < 0.05 (two-sided) at 80% power: the two-proportion sample size with the mean scores as rates (unpaired, so conservative for paired seeds). `-`: no difference.\n"
     );
-    for a in 0..runs.len() {
-        for b in a + 1..runs.len() {
-            let (la, lb) = (&runs[a].0, &runs[b].0);
-            let _ = writeln!(s, "\n**{la}** against **{lb}**\n");
+    for &(la, lb) in pairs {
+        if !(runs.iter().any(|r| r.0 == la) && runs.iter().any(|r| r.0 == lb)) {
+            continue;
+        }
+        let _ = writeln!(s, "\n**{la}** against **{lb}**\n");
+        let _ = writeln!(
+            s,
+            "| axis | task | {la} | {lb} | difference | trials needed |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        let of = |run: &str| {
+            all.iter()
+                .filter(|c| c.run == run)
+                .map(|c| ((c.level.clone(), c.axis.clone(), c.task.clone()), c.mean))
+                .collect::<BTreeMap<_, _>>()
+        };
+        let (ma, mb) = (of(la), of(lb));
+        for (key, &x) in &ma {
+            let Some(&y) = mb.get(key) else { continue };
+            let (level, axis, task) = key;
+            let label = match level.as_str() {
+                "task" => (axis.clone(), task.clone()),
+                "axis" => (format!("**{axis}**"), "**all tasks**".into()),
+                _ => ("**all**".into(), String::new()),
+            };
+            let n = trials_for_power(x, y)
+                .map(|n| n.to_string())
+                .unwrap_or_else(|| "-".into());
             let _ = writeln!(
                 s,
-                "| axis | task | {la} | {lb} | difference | trials needed |"
+                "| {} | {} | {x:.2} | {y:.2} | {:+.2} | {n} |",
+                label.0,
+                label.1,
+                x - y
             );
-            let _ = writeln!(s, "|---|---|---|---|---|---|");
-            let of = |run: &str| {
-                all.iter()
-                    .filter(|c| c.run == run)
-                    .map(|c| ((c.level.clone(), c.axis.clone(), c.task.clone()), c.mean))
-                    .collect::<BTreeMap<_, _>>()
-            };
-            let (ma, mb) = (of(la), of(lb));
-            for (key, &x) in &ma {
-                let Some(&y) = mb.get(key) else { continue };
-                let (level, axis, task) = key;
-                let label = match level.as_str() {
-                    "task" => (axis.clone(), task.clone()),
-                    "axis" => (format!("**{axis}**"), "**all tasks**".into()),
-                    _ => ("**all**".into(), String::new()),
-                };
-                let n = trials_for_power(x, y)
-                    .map(|n| n.to_string())
-                    .unwrap_or_else(|| "-".into());
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {x:.2} | {y:.2} | {:+.2} | {n} |",
-                    label.0,
-                    label.1,
-                    x - y
-                );
-            }
         }
     }
     s
