@@ -149,6 +149,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         "## Paired comparisons",
         "**rad** against **ecot**",
         "## Reasoning",
+        "## Reasoning compared",
         "## Power",
         "## Data scaling: \"put the bottle on the plate\"",
         "| recipe | 1x | 2x |",

@@ -318,8 +318,9 @@ fn the_report_scores_agreement_with_the_paper_and_the_trials_a_difference_needs(
 #[test]
 fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_averaged() {
     use sinkbench_bench::results::arms::{
-        compare_arms, comparisons_markdown, pooled_pairs, reasoning_markdown, ArmRuns,
+        compare_arms, comparisons_markdown, pooled_pairs, ArmRuns,
     };
+    use sinkbench_bench::results::reasoning::{reasoning_comparisons_markdown, reasoning_markdown};
     let reasoning = |mut rows: Vec<TrialRow>, px: f64| {
         for r in &mut rows {
             r.parse_rate = Some(1.0);
@@ -328,7 +329,7 @@ fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_average
         rows
     };
     // ECoT: seeds 0 and 1; RAD: seeds 0, 1 and 2 (seed 2 has no ECoT partner).
-    let ecot = ArmRuns {
+    let mut ecot = ArmRuns {
         name: "ecot".into(),
         seeds: vec![
             (0, reasoning(run(MIXED, BAD), 20.0)),
@@ -343,6 +344,9 @@ fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_average
             (2, reasoning(run(BAD, BAD), 10.0)),
         ],
     };
+    // One ECoT trial's gripper 5,000 px off (a point far outside the frame): the median
+    // over trials stays 30 px where the mean would be 154.
+    ecot.seeds[1].1[0].gripper_error_px = Some(5000.0);
     let pairs = pooled_pairs(&ecot, &rad);
     assert_eq!(pairs.len(), 40, "2 shared seeds x 2 tasks x 10 trials");
     assert!(pairs
@@ -374,10 +378,30 @@ fn arms_are_compared_seed_by_seed_on_the_same_trials_and_their_reasoning_average
         .any(|c| c.level == "axis" && c.name == "new_object · unseen"));
     let md = comparisons_markdown(&[ecot.clone(), rad.clone()], &[("rad", "ecot")]);
     assert!(md.contains("**rad** against **ecot**"), "{md}");
-    let r = reasoning_markdown(&[ecot, rad]);
-    // ECoT's gripper error over its 40 trials: half at 20 px, half at 40 px.
+    let r = reasoning_markdown(&[ecot.clone(), rad.clone()]);
+    // ECoT's gripper error over its 40 trials: half at 20 px, half at 40 px (one far off).
     assert!(r.contains("| ecot | **all** | 40 | 1.00 | 30.0 |"), "{r}");
     assert!(r.contains("| rad | **all** | 60 | 1.00 | 10.0 |"), "{r}");
+    // Compared on the 40 shared trials (RAD's seed 2 has no partner): medians 30 px against
+    // 10, RAD closer on every pair (sign test); the same parse rate, no difference; no MOVE scores. An
+    // arm that does not reason is left out of the comparisons.
+    let openvla = ArmRuns {
+        name: "openvla".into(),
+        seeds: vec![(0, run(MIXED, BAD))],
+    };
+    let rc = reasoning_comparisons_markdown(
+        &[ecot, rad, openvla],
+        &[("rad", "ecot"), ("ecot", "openvla")],
+    );
+    assert!(
+        rc.contains("| **all** | 40 | 1.00 → 1.00 (p 1.000) | 30.0 → 10.0 (p 0.000) | - | - |"),
+        "{rc}"
+    );
+    assert!(
+        rc.contains("| compositional · unseen | 20 | 1.00 → 1.00 (p 1.000) | 30.0 → 10.0 (p 0.000) | - | - |"),
+        "{rc}"
+    );
+    assert!(!rc.contains("**ecot** against **openvla**"), "{rc}");
 }
 
 #[test]

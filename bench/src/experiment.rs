@@ -29,7 +29,7 @@ use crate::policy_spec::{ModelSettings, PolicySpec};
 use crate::results::arms::{self, ArmRuns};
 use crate::results::rows::{read_rows, TrialRow};
 use crate::results::scaling::{scaling_markdown, ScalingRun};
-use crate::results::{agreement, plots, summary};
+use crate::results::{agreement, plots, reasoning, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
 use crate::train::data::EpisodeCap;
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
@@ -575,7 +575,11 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     md.push_str(&summary::markdown(&runs, &refs));
     md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
     md.push_str(&arms::comparisons_markdown(&grouped, COMPARISONS));
-    md.push_str(&arms::reasoning_markdown(&grouped));
+    md.push_str(&reasoning::reasoning_markdown(&grouped));
+    md.push_str(&reasoning::reasoning_comparisons_markdown(
+        &grouped,
+        COMPARISONS,
+    ));
     md.push_str(&power_section(&grouped));
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);

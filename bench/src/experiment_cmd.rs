@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use sinkbench_bench::experiment::{run, ExperimentOptions, Scaling};
+use sinkbench_bench::experiment::{report, run, ExperimentOptions, Scaling};
 use sinkbench_bench::train::ModelSize;
 use sinkbench_policies::ecot::ChainTags;
 use sinkbench_sim::assets::SimAssets;
@@ -95,6 +95,10 @@ pub struct RadArgs {
         default_value = "task,objects,subtask,move,gripper"
     )]
     pub chain: ChainTags,
+    /// Only rewrite OUT/report.md (an interim one while evaluations are still to run) from
+    /// the evaluations in OUT: no data, training or evaluation.
+    #[arg(long)]
+    pub report_only: bool,
 }
 
 /// Runs `sinkbench experiment`.
@@ -131,7 +135,11 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         scaling: scaling(&a.scaling)?,
         chain: a.chain.recorded(),
     };
-    run(&opts, &SimAssets::load_default()?, true)?;
+    if a.report_only {
+        report(&opts, &SimAssets::load_default()?)?;
+    } else {
+        run(&opts, &SimAssets::load_default()?, true)?;
+    }
     eprintln!("wrote {}", opts.out.join("report.md").display());
     Ok(())
 }

@@ -1,5 +1,6 @@
-//! The experiment's arm-against-arm sections of report.md: paired comparisons pooled over
-//! model seeds, and each arm's reasoning scores, per axis and split.
+//! The experiment's arm-against-arm section of report.md: paired comparisons of scores pooled
+//! over model seeds, per task, per axis and split, and overall (the reasoning scores are in
+//! [`super::reasoning`]).
 //!
 //! An arm is a recipe trained on several model seeds, each evaluated on the same trial seeds.
 //! Pooling pairs model seed *i* of one arm with model seed *i* of the other, trial by trial
@@ -98,55 +99,6 @@ pub fn comparisons_markdown(arms: &[ArmRuns], pairs: &[(&str, &str)]) -> String 
                 c.change_hi,
                 c.p_mcnemar,
                 c.p_scores
-            );
-        }
-    }
-    s
-}
-
-/// The mean of the values a column has (None where no trial has one).
-fn mean_of(rows: &[&TrialRow], f: impl Fn(&TrialRow) -> Option<f64>) -> Option<f64> {
-    let v: Vec<f64> = rows
-        .iter()
-        .filter_map(|r| f(r))
-        .filter(|x| x.is_finite())
-        .collect();
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-}
-
-/// The reasoning section: per arm (all its seeds) and per (axis, split), the trials' mean
-/// parse rate, GRIPPER POSITION error, VISIBLE OBJECTS precision and recall, and MOVE and
-/// SUBTASK agreement with the scripted ground truth.
-pub fn reasoning_markdown(arms: &[ArmRuns]) -> String {
-    let mut s = String::from(
-        "\n## Reasoning\n\nPer arm (all model seeds) and per axis and split, the mean over trials of each trial's mean per step: parse rate, GRIPPER POSITION error (px, 256-pixel frame), VISIBLE OBJECTS precision and recall, MOVE and SUBTASK agreement with the simulator's ground truth. `-`: the arm does not reason.\n\n| arm | axis · split | trials | parse | gripper px | box precision | box recall | MOVE | SUBTASK |\n|---|---|---|---|---|---|---|---|---|\n",
-    );
-    let f = |v: Option<f64>, digits: usize| {
-        v.map(|x| format!("{x:.digits$}"))
-            .unwrap_or_else(|| "-".into())
-    };
-    for arm in arms {
-        let rows: Vec<&TrialRow> = arm.seeds.iter().flat_map(|(_, r)| r.iter()).collect();
-        let mut groups: BTreeMap<String, Vec<&TrialRow>> = BTreeMap::new();
-        for r in &rows {
-            groups
-                .entry(format!("{} · {}", r.axis, r.split))
-                .or_default()
-                .push(r);
-        }
-        groups.insert("**all**".into(), rows);
-        for (name, g) in &groups {
-            let _ = writeln!(
-                s,
-                "| {} | {name} | {} | {} | {} | {} | {} | {} | {} |",
-                arm.name,
-                g.len(),
-                f(mean_of(g, |r| r.parse_rate), 2),
-                f(mean_of(g, |r| r.gripper_error_px), 1),
-                f(mean_of(g, |r| r.box_precision), 2),
-                f(mean_of(g, |r| r.box_recall), 2),
-                f(mean_of(g, |r| r.move_agreement), 2),
-                f(mean_of(g, |r| r.subtask_agreement), 2),
             );
         }
     }

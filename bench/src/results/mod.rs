@@ -5,6 +5,7 @@ pub mod agreement;
 pub mod arms;
 pub mod manifest;
 pub mod plots;
+pub mod reasoning;
 pub mod rows;
 pub mod scaling;
 pub mod summary;
