@@ -60,16 +60,19 @@ pub fn compare_arms(a: &ArmRuns, b: &ArmRuns) -> Vec<Comparison> {
     out
 }
 
+/// The arms named `b` and `a`, when both are there.
+pub fn find_pair<'a>(arms: &'a [ArmRuns], b: &str, a: &str) -> Option<(&'a ArmRuns, &'a ArmRuns)> {
+    let named = |n: &str| arms.iter().find(|x| x.name == n);
+    Some((named(b)?, named(a)?))
+}
+
 /// The paired comparisons section: B against A for each listed pair of arm names.
 pub fn comparisons_markdown(arms: &[ArmRuns], pairs: &[(&str, &str)]) -> String {
     let mut s = String::from(
         "\n## Paired comparisons\n\nB against A on the same trials: model seed *i* of one arm with model seed *i* of the other, pooled over seeds (each pair one layout). The change in mean score with its 95% paired bootstrap interval; p from exact McNemar on successes and from a paired permutation test on scores (20,000 sign flips).\n",
     );
     for (name_b, name_a) in pairs {
-        let (Some(b), Some(a)) = (
-            arms.iter().find(|x| x.name == *name_b),
-            arms.iter().find(|x| x.name == *name_a),
-        ) else {
+        let Some((b, a)) = find_pair(arms, name_b, name_a) else {
             continue;
         };
         let _ = writeln!(s, "\n**{name_b}** against **{name_a}**\n");

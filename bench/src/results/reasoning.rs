@@ -15,7 +15,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use super::arms::{pooled_pairs, ArmRuns};
+use super::arms::{find_pair, pooled_pairs, ArmRuns};
 use super::rows::TrialRow;
 use crate::stats::{mcnemar_exact, paired_permutation};
 
@@ -158,17 +158,14 @@ pub fn compare_metric(
 }
 
 /// The reasoning comparisons: for each (B, A) pair of arm names, per axis and split and
-/// overall, each reasoning score of A and of B on the trials they share, with the paired
-/// permutation p of B's change. Pairs where either arm does not reason are left out.
+/// overall, each reasoning score of A and of B on the trials they share, with the p of B's
+/// change ([`compare_metric`]). Pairs where either arm does not reason are left out.
 pub fn reasoning_comparisons_markdown(arms: &[ArmRuns], pairs: &[(&str, &str)]) -> String {
     let mut s = String::from(
         "\n## Reasoning compared\n\nB against A on the same trials (model seeds paired as above), over the pairs where both trials have the score: A's mean → B's mean, and p from a paired permutation test (20,000 sign flips); for the gripper error (px, lower is better), A's median → B's median, and p from the exact sign test on which trial of each pair is closer. Higher is better for the others.\n",
     );
     for (name_b, name_a) in pairs {
-        let (Some(b), Some(a)) = (
-            arms.iter().find(|x| x.name == *name_b),
-            arms.iter().find(|x| x.name == *name_a),
-        ) else {
+        let Some((b, a)) = find_pair(arms, name_b, name_a) else {
             continue;
         };
         let all = pooled_pairs(a, b);
