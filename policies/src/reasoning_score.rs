@@ -1,6 +1,9 @@
 //! Scores of a reasoning chain against the ground truth, per step and per trial.
 //!
-//! - GRIPPER POSITION: pixel distance of the first point to the projected end-effector.
+//! - GRIPPER POSITION: pixel distance of the first point to the projected end-effector, on
+//!   the steps where that point is in the image (a gripper lifted out of view has no pixel to
+//!   state, as ECoT's labels, detected in the image, have none; its projection can lie
+//!   hundreds of pixels off the frame).
 //! - VISIBLE OBJECTS: precision and recall of the boxes at IoU >= 0.5, a predicted box counting
 //!   only for an object whose name it mentions (the head noun of the catalog name or of the
 //!   instance name: "a blue plastic bottle" names `bottle`).
@@ -20,6 +23,13 @@ use crate::task::SubtaskKind;
 
 /// IoU at which a box counts as found.
 pub const IOU_THRESHOLD: f64 = 0.5;
+
+/// Side of the policy image the truth's pixels are in.
+pub const FRAME_SIDE: i32 = 256;
+
+fn in_frame(p: &[i32; 2]) -> bool {
+    (0..FRAME_SIDE).contains(&p[0]) && (0..FRAME_SIDE).contains(&p[1])
+}
 
 /// The truth one step of reasoning is scored against.
 #[derive(Clone, Debug)]
@@ -133,7 +143,7 @@ pub fn score_step(parsed: &Parsed, truth: &StepTruth<'_>, tags: &ChainTags) -> S
     let writes = |t: Tag| tags.tags().contains(&t);
     let gripper_error_px = match (
         r.gripper.as_ref().and_then(|g| g.first()),
-        truth.frame.gripper,
+        truth.frame.gripper.filter(in_frame),
     ) {
         (Some(p), Some(t)) => {
             let dx = (p[0] - t[0]) as f64;
@@ -241,5 +251,27 @@ mod tests {
             (s.move_agrees, s.subtask_agrees),
             (Some(false), Some(false))
         );
+    }
+
+    #[test]
+    fn a_gripper_out_of_the_image_has_no_pixel_error() {
+        let chain = parse_chain("TASK: put the carrot GRIPPER POSITION: [60, 48]");
+        let tags = ChainTags::parse_list("task,gripper").unwrap();
+        let error_for = |gripper| {
+            let frame = FrameTruth { gripper, ..truth() };
+            let t = StepTruth {
+                frame: &frame,
+                executed_move: None,
+                subtask: None,
+            };
+            score_step(&chain, &t, &tags).gripper_error_px
+        };
+        // Lifted above the top of the frame: projected 300 px off, not scored.
+        assert_eq!(error_for(Some([-14, -325])), None);
+        assert_eq!(error_for(Some([60, 256])), None);
+        // On the frame's last row and first column: scored.
+        assert_eq!(error_for(Some([60, 255])), Some(207.0));
+        assert_eq!(error_for(Some([0, 48])), Some(60.0));
+        assert_eq!(error_for(None), None);
     }
 }

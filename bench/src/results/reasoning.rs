@@ -8,8 +8,8 @@
 //! ground truth), written by the runner into trials.csv. Arms pool their model seeds as in
 //! [`super::arms`]: model seed *i* of one arm is paired with model seed *i* of the other.
 //!
-//! The gripper error is unbounded (a model that writes `[1410, 3]` is 1,000 px off), so a
-//! few such trials would carry its mean: it is summarised by its median and compared by the
+//! The gripper error is skewed (most trials within tens of pixels, a lost one hundreds off),
+//! so a few trials would carry its mean: it is summarised by its median and compared by the
 //! sign test (which of a pair's trials is closer). The rates are bounded and use means.
 
 use std::collections::BTreeMap;
@@ -52,7 +52,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 /// SUBTASK agreement with the scripted ground truth.
 pub fn reasoning_markdown(arms: &[ArmRuns]) -> String {
     let mut s = String::from(
-        "\n## Reasoning\n\nPer arm (all model seeds) and per axis and split, the mean over trials of each trial's mean per step: parse rate, GRIPPER POSITION error (px, 256-pixel frame; the median over trials, as a few trials far off the frame would carry the mean), VISIBLE OBJECTS precision and recall, MOVE and SUBTASK agreement with the simulator's ground truth. `-`: the arm does not reason.\n\n| arm | axis · split | trials | parse | gripper px (median) | box precision | box recall | MOVE | SUBTASK |\n|---|---|---|---|---|---|---|---|---|\n",
+        "\n## Reasoning\n\nPer arm (all model seeds) and per axis and split, the mean over trials of each trial's mean per step: parse rate, GRIPPER POSITION error (px, 256-pixel frame, on the steps where the gripper is in the image; the median over trials, as a few lost trials would carry the mean), VISIBLE OBJECTS precision and recall, MOVE and SUBTASK agreement with the simulator's ground truth. `-`: the arm does not reason.\n\n| arm | axis · split | trials | parse | gripper px (median) | box precision | box recall | MOVE | SUBTASK |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let f = |v: Option<f64>, digits: usize| {
         v.map(|x| format!("{x:.digits$}"))
