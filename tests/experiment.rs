@@ -216,14 +216,14 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         .iter()
         .map(key)
         .collect();
-    std::fs::remove_dir_all(&eval_dir).unwrap();
     let kept: String = stages
         .lines()
         .filter(|l| !l.contains("\"eval/rad-s0\"") && !l.contains("\"report\""))
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(opts.out.join("stages.jsonl"), &kept).unwrap();
-    // Meanwhile the report is an interim one, over the models evaluated, naming the missing.
+    // Meanwhile the report is an interim one, over the models evaluated, naming the missing:
+    // an evaluation not recorded as done is missing even with trials on disk (one in flight).
     experiment::report(&opts, assets()).unwrap();
     let interim = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     assert!(
@@ -235,6 +235,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         interim.contains("**ecot-gt** against **ecot**"),
         "{interim}"
     );
+    std::fs::remove_dir_all(&eval_dir).unwrap();
     run(&opts, assets(), false).unwrap();
     let after: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
         .unwrap()

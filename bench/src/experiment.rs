@@ -531,19 +531,20 @@ pub fn check_layouts_distinct(
 }
 
 /// report.md (and its plots) over every arm's evaluation; while some are still to run, an
-/// interim one over those done, saying which are missing.
+/// interim one over those recorded as done (not one in flight, whose trials.csv is partial),
+/// saying which are missing.
 pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     let mut runs: Vec<(String, Vec<TrialRow>)> = Vec::new();
     let mut grouped: Vec<ArmRuns> = Vec::new();
     let mut missing = Vec::new();
     let arms = opts.arms();
+    let done = finished(&opts.out)?;
     for arm in &arms {
-        let trials = opts.out.join("evals").join(arm.name()).join("trials.csv");
-        if !trials.exists() {
+        if !done.contains_key(&format!("eval/{}", arm.name())) {
             missing.push(arm.name());
             continue;
         }
-        let rows = read_rows(&trials)?;
+        let rows = read_rows(&opts.out.join("evals").join(arm.name()).join("trials.csv"))?;
         let group = arm.group();
         match grouped.iter_mut().find(|g| g.name == group) {
             Some(g) => g.seeds.push((arm.seed, rows.clone())),
