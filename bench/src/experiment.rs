@@ -148,6 +148,11 @@ impl Arm {
         format!("{}-s{}", self.group(), self.seed)
     }
 
+    /// Its evaluation's stage in stages.jsonl: `eval/ecot-s0`.
+    pub fn eval_stage(&self) -> String {
+        format!("eval/{}", self.name())
+    }
+
     /// The arm its seeds pool into: `ecot`, `rad-a-new_object`, `rad-x2.5`.
     pub fn group(&self) -> String {
         match (&self.axis, self.scale) {
@@ -314,7 +319,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
     let done = finished(&opts.out)?;
     let arms = opts.arms();
     // An arm whose evaluation is still to run needs its model, and so the data.
-    let pending = |a: &Arm| !done.contains_key(&format!("eval/{}", a.name()));
+    let pending = |a: &Arm| !done.contains_key(&a.eval_stage());
     let any_pending = arms.iter().any(pending);
     for (name, embodiment, suite, tasks, seed, dir) in [
         (
@@ -381,7 +386,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
             || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
         )?;
         keep_curves(&ckpt, &opts.out.join("train").join(arm.name()))?;
-        let evaluated = stage(&opts.out, &format!("eval/{}", arm.name()), progress, || {
+        let evaluated = stage(&opts.out, &arm.eval_stage(), progress, || {
             eval_arm(opts, arm, &ckpt, assets)
         })?;
         // An interim report over the arms evaluated so far, committed with each evaluation.
@@ -540,7 +545,7 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     let arms = opts.arms();
     let done = finished(&opts.out)?;
     for arm in &arms {
-        if !done.contains_key(&format!("eval/{}", arm.name())) {
+        if !done.contains_key(&arm.eval_stage()) {
             missing.push(arm.name());
             continue;
         }

@@ -17,18 +17,15 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::ecot::{ChainTags, NamedBox, Parsed, Primitive, Tag};
+use crate::ecot::{ChainTags, NamedBox, Parsed, Primitive, Tag, CHAIN_SIDE};
 use crate::observation::{FrameTruth, TruthBox};
 use crate::task::SubtaskKind;
 
 /// IoU at which a box counts as found.
 pub const IOU_THRESHOLD: f64 = 0.5;
 
-/// Side of the policy image the truth's pixels are in.
-pub const FRAME_SIDE: i32 = 256;
-
 fn in_frame(p: &[i32; 2]) -> bool {
-    (0..FRAME_SIDE).contains(&p[0]) && (0..FRAME_SIDE).contains(&p[1])
+    (0..CHAIN_SIDE).contains(&p[0]) && (0..CHAIN_SIDE).contains(&p[1])
 }
 
 /// The truth one step of reasoning is scored against.

@@ -87,13 +87,13 @@ pub fn reasoning_markdown(arms: &[ArmRuns]) -> String {
 }
 
 /// A reasoning score compared between arms: its column name, its value in a trial, its
-/// digits, and whether it is unbounded (medians and the sign test, not means and the
+/// digits, and whether it is skewed (medians and the sign test, not means and the
 /// permutation test).
 struct Metric {
     name: &'static str,
     value: fn(&TrialRow) -> Option<f64>,
     digits: usize,
-    unbounded: bool,
+    skewed: bool,
 }
 
 const COMPARED: &[Metric] = &[
@@ -101,35 +101,35 @@ const COMPARED: &[Metric] = &[
         name: "parse",
         value: |r| r.parse_rate,
         digits: 2,
-        unbounded: false,
+        skewed: false,
     },
     Metric {
         name: "gripper px",
         value: |r| r.gripper_error_px,
         digits: 1,
-        unbounded: true,
+        skewed: true,
     },
     Metric {
         name: "MOVE",
         value: |r| r.move_agreement,
         digits: 2,
-        unbounded: false,
+        skewed: false,
     },
     Metric {
         name: "SUBTASK",
         value: |r| r.subtask_agreement,
         digits: 2,
-        unbounded: false,
+        skewed: false,
     },
 ];
 
 /// One cell over the pairs where both trials have the value: their count, A's and B's means
-/// and the paired permutation p of the difference, or (`unbounded`) their medians and the
+/// and the paired permutation p of the difference, or (`skewed`) their medians and the
 /// exact sign test's p on which trial of each pair is higher; None when no pair has it.
 pub fn compare_metric(
     pairs: &[(&TrialRow, &TrialRow)],
     value: impl Fn(&TrialRow) -> Option<f64>,
-    unbounded: bool,
+    skewed: bool,
 ) -> Option<(usize, f64, f64, f64)> {
     let (a, b): (Vec<f64>, Vec<f64>) = pairs
         .iter()
@@ -141,7 +141,7 @@ pub fn compare_metric(
     if a.is_empty() {
         return None;
     }
-    if unbounded {
+    if skewed {
         let higher_a = a.iter().zip(&b).filter(|(x, y)| x > y).count() as u64;
         let higher_b = a.iter().zip(&b).filter(|(x, y)| x < y).count() as u64;
         let (ma, mb) = (median(a.clone())?, median(b)?);
@@ -181,7 +181,7 @@ pub fn reasoning_comparisons_markdown(arms: &[ArmRuns], pairs: &[(&str, &str)]) 
         for (name, ps) in &groups {
             let cells: Vec<Option<(usize, f64, f64, f64)>> = COMPARED
                 .iter()
-                .map(|m| compare_metric(ps, m.value, m.unbounded))
+                .map(|m| compare_metric(ps, m.value, m.skewed))
                 .collect();
             if cells.iter().all(Option::is_none) {
                 continue;

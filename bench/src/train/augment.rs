@@ -18,8 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sinkbench_policies::ecot::{format_chain, parse_chain};
 
-/// The side of the image the chain's coordinates are in.
-pub const CHAIN_SIDE: i32 = 256;
+pub use sinkbench_policies::ecot::CHAIN_SIDE;
 
 /// A translation in model-input pixels: content moves right by `dx`, down by `dy`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -90,6 +90,10 @@ impl Tag {
     }
 }
 
+/// The side of the policy image the chain's pixel coordinates are in (GRIPPER POSITION,
+/// VISIBLE OBJECTS), whatever the model's input size.
+pub const CHAIN_SIDE: i32 = 256;
+
 /// A named box in the 256x256 policy image: `name [x0, y0, x1, y1]`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NamedBox {

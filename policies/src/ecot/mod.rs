@@ -10,7 +10,7 @@ pub mod primitives;
 pub mod prompt;
 pub mod subset;
 
-pub use chain::{NamedBox, Reasoning, Tag};
+pub use chain::{NamedBox, Reasoning, Tag, CHAIN_SIDE};
 pub use format::format_chain;
 pub use parse::{parse_chain, Parsed};
 pub use primitives::{classify_movement, label_primitives, Primitive};
