@@ -236,7 +236,17 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         "{interim}"
     );
     std::fs::remove_dir_all(&eval_dir).unwrap();
+    // As if an earlier process had run eval/rad-s0 for 5,000 s before a kill: its clock carries.
+    // The data and the model it needs are made again first, each on its own clock.
+    let clock = sinkbench_bench::stage_clock::file(&opts.out, "eval/rad-s0");
+    std::fs::create_dir_all(clock.parent().unwrap()).unwrap();
+    std::fs::write(
+        &clock,
+        r#"{"stage":"eval/rad-s0","wall_s":5000.0,"sittings":1}"#,
+    )
+    .unwrap();
     run(&opts, assets(), false).unwrap();
+    assert!(!clock.exists());
     let after: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
         .unwrap()
         .iter()
@@ -267,6 +277,10 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             ("report", false)
         ]
     );
+    let eval = &added[3];
+    assert!(eval["wall_s"].as_f64().unwrap() >= 5000.0, "{eval}");
+    assert_eq!(eval["sittings"], 2, "{eval}");
+    assert_eq!(added[2].get("sittings"), None, "one sitting is not written");
     assert!(!opts.checkpoints.join("ecot-s0").exists());
     let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     assert!(!report.contains("Interim"), "{report}");
@@ -274,4 +288,5 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         report.contains("| train/rad-s0 (regenerated) |"),
         "{report}"
     );
+    assert!(report.contains(" (2 sittings) |"), "{report}");
 }

@@ -15,7 +15,6 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use candle_core::Device;
@@ -31,6 +30,7 @@ use crate::results::rows::{read_rows, TrialRow};
 use crate::results::scaling::{scaling_markdown, ScalingRun};
 use crate::results::{agreement, plots, reasoning, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
+use crate::stage_clock::StageClock;
 use crate::train::data::EpisodeCap;
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
 use crate::trial::{EmbodimentKind, TrialConfig};
@@ -219,14 +219,26 @@ impl ExperimentOptions {
 pub struct StageRecord {
     /// `data/robot`, `train/ecot-s0`, `eval/ecot-s0`, `report`.
     pub stage: String,
-    /// Wall seconds of the sitting that finished it.
+    /// Wall seconds, over every sitting that ran it (see [`crate::stage_clock`]).
     pub wall_s: f64,
+    /// How many processes ran it: more than one when a sitting ended within it and the next
+    /// resumed it.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub sittings: u32,
     /// Where it ran.
     pub machine: String,
     /// A dataset or a model made again on a machine that lacked it (same seeds, same bytes);
     /// the stage's first record keeps its cost.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub regenerated: bool,
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(n: &u32) -> bool {
+    *n == 1
 }
 
 /// Every record of stages.jsonl, in order.
@@ -260,7 +272,12 @@ fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
     Ok(map)
 }
 
-fn record(out: &Path, stage: &str, wall_s: f64, regenerated: bool) -> Result<()> {
+fn record(
+    out: &Path,
+    stage: &str,
+    (wall_s, sittings): (f64, u32),
+    regenerated: bool,
+) -> Result<()> {
     let machine = format!(
         "{} cores, {}",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -269,6 +286,7 @@ fn record(out: &Path, stage: &str, wall_s: f64, regenerated: bool) -> Result<()>
     let line = serde_json::to_string(&StageRecord {
         stage: stage.into(),
         wall_s,
+        sittings,
         machine,
         regenerated,
     })?;
@@ -305,9 +323,9 @@ fn regenerable(
         let again = if done { " (regenerating)" } else { "" };
         eprintln!("experiment: {name}{again} ...");
     }
-    let t0 = Instant::now();
+    let clock = StageClock::start(out, name)?;
     f().with_context(|| format!("stage {name}"))?;
-    record(out, name, t0.elapsed().as_secs_f64(), done)?;
+    record(out, name, clock.stop()?, done)?;
     Ok(true)
 }
 
@@ -590,11 +608,15 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
-    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
+    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run over several sittings (each resuming the last) counts them all.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in records(&opts.out)? {
         let again = if r.regenerated { " (regenerated)" } else { "" };
+        let sittings = match r.sittings {
+            1 => String::new(),
+            n => format!(" ({n} sittings)"),
+        };
         md.push_str(&format!(
-            "| {}{again} | {:.0} | {} |\n",
+            "| {}{again} | {:.0}{sittings} | {} |\n",
             r.stage, r.wall_s, r.machine
         ));
     }

@@ -21,6 +21,7 @@ pub mod policy_spec;
 pub mod render_cmd;
 pub mod results;
 pub mod runner;
+pub mod stage_clock;
 pub mod stats;
 pub mod tasks_cmd;
 pub mod train;

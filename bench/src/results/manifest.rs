@@ -17,9 +17,10 @@ use crate::runner::EvalOptions;
 pub struct Manifest {
     /// sinkbench's version.
     pub sinkbench: String,
-    /// Git commit of the checkout, if known.
+    /// The git commit the binary was built from, if it was built in a checkout.
     pub git_commit: Option<String>,
-    /// Whether the checkout had uncommitted changes.
+    /// Whether the code it was built from (crates, workspace manifests) had uncommitted
+    /// changes.
     pub git_dirty: Option<bool>,
     /// Versions of the key crates.
     pub crates: std::collections::BTreeMap<String, String>,
@@ -74,19 +75,15 @@ pub struct TaskEntry {
     pub version: u32,
 }
 
-fn now() -> String {
-    humantime::format_rfc3339_seconds(SystemTime::now()).to_string()
+/// The commit the binary was built from (bench/build.rs), if it was built in a checkout.
+pub fn build_commit() -> Option<String> {
+    Some(env!("SINKBENCH_GIT_COMMIT"))
+        .filter(|c| !c.is_empty())
+        .map(String::from)
 }
 
-fn git(args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+fn now() -> String {
+    humantime::format_rfc3339_seconds(SystemTime::now()).to_string()
 }
 
 impl Manifest {
@@ -104,8 +101,8 @@ impl Manifest {
         .collect();
         Manifest {
             sinkbench: env!("CARGO_PKG_VERSION").into(),
-            git_commit: git(&["rev-parse", "HEAD"]),
-            git_dirty: git(&["status", "--porcelain"]).map(|s| !s.is_empty()),
+            git_commit: build_commit(),
+            git_dirty: env!("SINKBENCH_GIT_DIRTY").parse().ok(),
             crates,
             adapter: None,
             policy: policy.clone(),
@@ -196,6 +193,24 @@ fn recorded_path(path: &std::path::Path) -> std::path::PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_manifest_names_the_commit_this_binary_was_built_from() {
+        // Built in this checkout: a full commit hash that the checkout's history holds (HEAD
+        // itself, unless a commit came after the build).
+        let commit = build_commit().expect("built in a git checkout");
+        assert!(
+            commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit()),
+            "{commit}"
+        );
+        let ancestor = std::process::Command::new("git")
+            .args(["merge-base", "--is-ancestor", &commit, "HEAD"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .status()
+            .unwrap();
+        assert!(ancestor.success(), "{commit} is not in HEAD's history");
+        assert!(env!("SINKBENCH_GIT_DIRTY").parse::<bool>().is_ok());
+    }
 
     #[test]
     fn the_command_line_names_the_program_without_its_folder() {
