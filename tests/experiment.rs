@@ -290,3 +290,35 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     );
     assert!(report.contains(" (2 sittings) |"), "{report}");
 }
+
+#[test]
+fn a_rad_a_model_is_scored_on_its_axis_and_the_others_on_every_task() {
+    use sinkbench_tasks::spec::Axis;
+    let mut opts = options(std::path::Path::new("/nonexistent"));
+    opts.suites = ["compositional", "new_object", "new_scene"]
+        .map(|s| root().join(format!("tasks/{s}.yaml")))
+        .to_vec();
+    opts.tasks = Vec::new();
+    opts.rad_a_axes = vec![Axis::NewObject, Axis::NewScene];
+    let all = sinkbench_bench::runner::select_tasks(&opts.suites, &[], assets()).unwrap();
+    let arms = opts.arms();
+    for arm in &arms {
+        let globs = experiment::eval_tasks(&opts, arm, assets()).unwrap();
+        let tasks = sinkbench_bench::runner::select_tasks(&opts.suites, &globs, assets()).unwrap();
+        match (arm.axis, arm.scale) {
+            (Some(axis), _) => {
+                let want: Vec<&str> = all
+                    .iter()
+                    .filter(|t| t.axis == axis)
+                    .map(|t| t.id.as_str())
+                    .collect();
+                let got: Vec<&str> = tasks.iter().map(|t| t.id.as_str()).collect();
+                assert_eq!(got, want, "{}", arm.name());
+                assert!(!want.is_empty() && want.len() < all.len());
+            }
+            (None, Some(_)) => assert_eq!(globs, ["put_bottle_on_plate"], "{}", arm.name()),
+            (None, None) => assert_eq!(tasks.len(), all.len(), "{}", arm.name()),
+        }
+    }
+    assert!(arms.iter().filter(|a| a.axis.is_some()).count() == 2);
+}

@@ -80,6 +80,39 @@ fn summary_table_snapshot() {
 }
 
 #[test]
+fn a_run_scored_on_part_of_the_tasks_has_no_mean_over_the_rest() {
+    use sinkbench_bench::results::summary::cells;
+    // A RAD-A model scored on its axis alone beside a model scored on both.
+    let full = run(MIXED, BAD);
+    let one_axis: Vec<TrialRow> = run(GOOD, GOOD)
+        .into_iter()
+        .filter(|r| r.axis == "compositional")
+        .collect();
+    let runs = vec![("full".to_string(), full), ("rad-a".to_string(), one_axis)];
+    let c = cells(&runs);
+    let get = |level: &str, axis: &str, run: &str| {
+        c.iter()
+            .find(|c| c.level == level && c.axis == axis && c.run == run)
+            .unwrap()
+            .clone()
+    };
+    let own = get("axis", "compositional", "rad-a");
+    assert_eq!((own.n, own.mean), (10, 1.0));
+    assert_eq!(get("axis", "new_object", "rad-a").n, 0);
+    assert_eq!(
+        get("all", "", "rad-a").n,
+        0,
+        "its mean would be over its axis only"
+    );
+    let all = get("all", "", "full");
+    assert_eq!(all.n, 20);
+    assert!((all.mean - (7.0 + 0.5) / 20.0).abs() < 1e-12, "{all:?}");
+    let md = markdown(&runs, &BTreeMap::new());
+    let all_row = md.lines().find(|l| l.starts_with("| **all** |")).unwrap();
+    assert!(all_row.trim_end().ends_with("| - |  |"), "{all_row}");
+}
+
+#[test]
 fn bench_table_snapshot() {
     let base = run(GOOD, GOOD);
     let new = run(GOOD, BAD);

@@ -1,7 +1,8 @@
 //! `sinkbench experiment rad`: the RAD paper's experiment from nothing, stage by stage. Collect
 //! the robot and human-hand datasets, train every arm (`ecot`, `ecot-gt`, `rad` on several
 //! seeds; `openvla` and one `rad-a` per axis on the first), evaluate each on the evaluation
-//! suites with the same trial seeds (paired), and write the report.
+//! suites with the same trial seeds (paired; a `rad-a` model on its axis's tasks, a scaled one
+//! on the scaled task's), and write the report.
 //!
 //! Every stage resumes (collect, train and eval each do), and a finished stage is recorded in
 //! `OUT/stages.jsonl` with its wall time, so a later sitting, on this machine or another,
@@ -496,7 +497,7 @@ fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets
     )?;
     let e = EvalOptions {
         suites: opts.suites.clone(),
-        tasks: eval_tasks(opts, arm),
+        tasks: eval_tasks(opts, arm, assets)?,
         trials: opts.trials,
         seed: opts.eval_seed,
         jobs: opts.jobs,
@@ -513,12 +514,25 @@ fn eval_arm(opts: &ExperimentOptions, arm: &Arm, ckpt: &Path, assets: &SimAssets
     Ok(())
 }
 
-/// The evaluation task globs of `arm`: a scaled model's are the scaled task's.
-fn eval_tasks(opts: &ExperimentOptions, arm: &Arm) -> Vec<String> {
-    match (&opts.scaling, arm.scale) {
-        (Some(s), Some(_)) => s.eval_tasks.clone(),
+/// The evaluation task globs of `arm`: a scaled model's are the scaled task's; a RAD-A
+/// model's, the tasks of its axis (the paper scores RAD-A, "trained only on human video data
+/// for the given axis", on that axis alone); every other model's, all of them.
+pub fn eval_tasks(opts: &ExperimentOptions, arm: &Arm, assets: &SimAssets) -> Result<Vec<String>> {
+    Ok(match (&opts.scaling, arm.scale, arm.axis) {
+        (Some(s), Some(_), _) => s.eval_tasks.clone(),
+        (_, _, Some(axis)) => {
+            let ids: Vec<String> = select_tasks(&opts.suites, &opts.tasks, assets)?
+                .into_iter()
+                .filter(|t| t.axis == axis)
+                .map(|t| t.id)
+                .collect();
+            if ids.is_empty() {
+                bail!("no evaluation task of axis {axis} for {}", arm.name());
+            }
+            ids
+        }
         _ => opts.tasks.clone(),
-    }
+    })
 }
 
 /// Fails when an evaluation trial's seed is one the collections drew (a layout trained on).

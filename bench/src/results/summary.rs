@@ -78,6 +78,15 @@ pub fn cells(runs: &[(String, Vec<TrialRow>)]) -> Vec<Cell> {
             axes.push(a.clone());
         }
     }
+    // An aggregate of a run that lacks some of its tasks (a RAD-A model scored on its own
+    // axis, a scaled one on one task) would be a mean over other tasks than its
+    // neighbours': it is left empty.
+    let covers = |rows: &[TrialRow], axis: Option<&String>| {
+        order
+            .iter()
+            .filter(|(a, _)| axis.is_none_or(|x| a == x))
+            .all(|(_, task)| rows.iter().any(|r| &r.task == task))
+    };
     let mut out = Vec::new();
     for axis in &axes {
         for (a, task) in order.iter().filter(|(a, _)| a == axis) {
@@ -87,12 +96,19 @@ pub fn cells(runs: &[(String, Vec<TrialRow>)]) -> Vec<Cell> {
             }
         }
         for (run, rows) in runs {
-            let rs: Vec<&TrialRow> = rows.iter().filter(|r| &r.axis == axis).collect();
+            let rs: Vec<&TrialRow> = match covers(rows, Some(axis)) {
+                true => rows.iter().filter(|r| &r.axis == axis).collect(),
+                false => Vec::new(),
+            };
             out.push(cell("axis", axis, "", run, &rs));
         }
     }
     for (run, rows) in runs {
-        out.push(cell("all", "", "", run, &rows.iter().collect::<Vec<_>>()));
+        let rs: Vec<&TrialRow> = match covers(rows, None) {
+            true => rows.iter().collect(),
+            false => Vec::new(),
+        };
+        out.push(cell("all", "", "", run, &rs));
     }
     out
 }
