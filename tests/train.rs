@@ -786,6 +786,20 @@ fn a_capped_task_keeps_its_first_episodes_and_the_others_all() {
     assert_eq!(episodes(&cap(TASK_HAND, 2)), [0, 1]);
     assert!(data::load(hand, 8, &cap(TASK_HAND, 0)).is_err());
     assert_eq!(episodes(&cap("human_pick_up_tape", 0)), all);
+    // With an axis (RAD-A), a cap on a task of that axis still keeps its first episodes, and
+    // one on a task of another axis is no error: the axis has left its episodes out.
+    let on_axis = |axis, n| Selection {
+        axis: Some(axis),
+        ..cap(TASK_HAND, n)
+    };
+    assert_eq!(
+        episodes(&on_axis(sinkbench_tasks::spec::Axis::Compositional, 2)),
+        [0, 1]
+    );
+    let err = data::load(hand, 8, &on_axis(sinkbench_tasks::spec::Axis::NewObject, 2))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no episodes of axis `new_object`"), "{err}");
     let err = data::load(hand, 8, &cap(TASK_HAND, 4))
         .unwrap_err()
         .to_string();

@@ -121,9 +121,15 @@ pub fn load(
         .filter(|e| selection.axis.is_none_or(|a| e.axis == a.as_str()))
         .map(|e| e.episode_index)
         .collect();
+    // A cap counts its task's episodes in the whole dataset: one that the axis leaves out
+    // (`human_pick_up_tape` for a compositional RAD-A) has nothing to cap, and is no error.
     for cap in &selection.caps {
         let of = |i: &usize| ds.episodes[*i].sinkbench_task == cap.task;
-        let have = episodes.iter().filter(|i| of(i)).count();
+        let have = ds
+            .episodes
+            .iter()
+            .filter(|e| e.sinkbench_task == cap.task)
+            .count();
         if have < cap.episodes {
             bail!(
                 "{}: {} episodes of `{}` asked for, {have} there\nhint: collect more with `sinkbench collect --task-episodes {}=N`",
