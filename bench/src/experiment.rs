@@ -31,7 +31,7 @@ use crate::results::rows::{read_rows, TrialRow};
 use crate::results::scaling::{scaling_markdown, ScalingRun};
 use crate::results::{agreement, plots, reasoning, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
-use crate::stage_clock::StageClock;
+use crate::stage_clock::{Carried, StageClock};
 use crate::train::data::EpisodeCap;
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
 use crate::trial::{EmbodimentKind, TrialConfig};
@@ -273,21 +273,16 @@ fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
     Ok(map)
 }
 
-fn record(
-    out: &Path,
-    stage: &str,
-    (wall_s, sittings): (f64, u32),
-    regenerated: bool,
-) -> Result<()> {
+fn record(out: &Path, clock: Carried, regenerated: bool) -> Result<()> {
     let machine = format!(
         "{} cores, {}",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         std::env::consts::ARCH
     );
     let line = serde_json::to_string(&StageRecord {
-        stage: stage.into(),
-        wall_s,
-        sittings,
+        stage: clock.stage,
+        wall_s: clock.wall_s,
+        sittings: clock.sittings,
         machine,
         regenerated,
     })?;
@@ -326,7 +321,7 @@ fn regenerable(
     }
     let clock = StageClock::start(out, name)?;
     f().with_context(|| format!("stage {name}"))?;
-    record(out, name, clock.stop()?, done)?;
+    record(out, clock.stop()?, done)?;
     Ok(true)
 }
 

@@ -101,12 +101,14 @@ impl StageClock {
     }
 
     /// Stops the clock and removes its file: the stage's whole wall seconds and its sittings.
-    pub fn stop(self) -> Result<(f64, u32)> {
+    pub fn stop(self) -> Result<Carried> {
         let _ = self.stop.send(());
         let _ = self.ticker.join();
-        let total = self.carried.wall_s + self.t0.elapsed().as_secs_f64();
         std::fs::remove_file(&self.path)?;
-        Ok((total, self.carried.sittings))
+        Ok(Carried {
+            wall_s: self.carried.wall_s + self.t0.elapsed().as_secs_f64(),
+            ..self.carried
+        })
     }
 }
 
@@ -135,10 +137,9 @@ mod tests {
         write(&file(&dir, "train/x"), &left).unwrap();
         assert_eq!(carried(&dir, "eval/x"), None);
 
-        let clock = StageClock::start(&dir, "train/x").unwrap();
-        let (wall, sittings) = clock.stop().unwrap();
-        assert!((100.0..101.0).contains(&wall), "{wall}");
-        assert_eq!(sittings, 2);
+        let c = StageClock::start(&dir, "train/x").unwrap().stop().unwrap();
+        assert_eq!((c.stage.as_str(), c.sittings), ("train/x", 2));
+        assert!((100.0..101.0).contains(&c.wall_s), "{c:?}");
         assert!(
             !file(&dir, "train/x").exists(),
             "a stopped clock leaves no file"
@@ -146,9 +147,9 @@ mod tests {
 
         // Another stage starts from nothing, and leaves the first's clock be.
         write(&file(&dir, "train/x"), &left).unwrap();
-        let (wall, sittings) = StageClock::start(&dir, "eval/x").unwrap().stop().unwrap();
-        assert!(wall < 1.0, "{wall}");
-        assert_eq!(sittings, 1);
+        let c = StageClock::start(&dir, "eval/x").unwrap().stop().unwrap();
+        assert!(c.wall_s < 1.0, "{c:?}");
+        assert_eq!(c.sittings, 1);
         assert_eq!(carried(&dir, "train/x"), Some(left));
         std::fs::remove_dir_all(dir).unwrap();
     }
