@@ -110,6 +110,17 @@ fn a_run_scored_on_part_of_the_tasks_has_no_mean_over_the_rest() {
     let md = markdown(&runs, &BTreeMap::new());
     let all_row = md.lines().find(|l| l.starts_with("| **all** |")).unwrap();
     assert!(all_row.trim_end().ends_with("| - |  |"), "{all_row}");
+    // Nor do the power figures compare a mean it lacks.
+    let power =
+        sinkbench_bench::results::agreement::power_markdown_for(&runs, &[("rad-a", "full")]);
+    assert!(
+        power.contains("| **compositional** | **all tasks** | 1.00 | 0.70 |"),
+        "{power}"
+    );
+    assert!(
+        !power.contains("new_object") && !power.contains("| **all** |"),
+        "{power}"
+    );
 }
 
 #[test]

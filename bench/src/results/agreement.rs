@@ -161,7 +161,7 @@ pub fn power_markdown_for(runs: &[(String, Vec<TrialRow>)], pairs: &[(&str, &str
         let _ = writeln!(s, "|---|---|---|---|---|---|");
         let of = |run: &str| {
             all.iter()
-                .filter(|c| c.run == run)
+                .filter(|c| c.run == run && c.n > 0)
                 .map(|c| ((c.level.clone(), c.axis.clone(), c.task.clone()), c.mean))
                 .collect::<BTreeMap<_, _>>()
         };
