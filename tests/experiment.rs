@@ -148,6 +148,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         "## Agreement",
         "## Paired comparisons",
         "**rad** against **ecot**",
+        "**rad-a-compositional** against **rad**",
         "## Reasoning",
         "## Reasoning compared",
         "## Power",

@@ -164,12 +164,16 @@ impl Arm {
     }
 }
 
-/// The report's paired comparisons, (B, A): B against A.
+/// The report's paired comparisons, (B, A): B against A. Each RAD-A model against RAD on
+/// its axis's trials (the paper's question: do one axis's videos alone do as well?).
 pub const COMPARISONS: &[(&str, &str)] = &[
     ("rad", "ecot"),
     ("rad", "ecot-gt"),
     ("ecot-gt", "ecot"),
     ("ecot", "openvla"),
+    ("rad-a-compositional", "rad"),
+    ("rad-a-new_object", "rad"),
+    ("rad-a-new_scene", "rad"),
 ];
 
 impl ExperimentOptions {
