@@ -309,6 +309,41 @@ fn axis_plots_draw_each_runs_mean_as_a_bar_with_its_interval() {
 }
 
 #[test]
+fn the_score_axis_fits_low_scores_and_a_run_without_aggregates_gets_no_bar() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-plots-low-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let blue_pixels = |stem: &str, runs: &[(String, Vec<TrialRow>)]| {
+        let files = sinkbench_bench::results::plots::write_axis_plots(&dir, stem, runs).unwrap();
+        let png = image::open(&files[0]).unwrap().to_rgb8();
+        let svg = std::fs::read_to_string(&files[1]).unwrap();
+        let n: usize = colour_clusters(&png, [0, 114, 178])
+            .iter()
+            .map(|c| c.1)
+            .sum();
+        (n, svg)
+    };
+    let low = ("low".to_string(), run(BAD, BAD));
+    let (alone, _) = blue_pixels("alone", std::slice::from_ref(&low));
+    let (beside, _) = blue_pixels("beside", &[low.clone(), ("good".into(), run(GOOD, GOOD))]);
+    assert!(
+        alone > 2 * beside,
+        "a 0.05 bar fills more of a 0.3 axis than of 1.2: {alone} {beside}"
+    );
+    // A model scored on one of an axis's tasks (the scaling study's) has no axis mean, so no
+    // bar or legend.
+    let spoon = |s: f64| (0..10).map(move |k| row("compositional", "put_spoon_on_towel", k, s));
+    let mut two_tasks = low.1.clone();
+    two_tasks.extend(spoon(0.0));
+    let one_task: Vec<TrialRow> = spoon(1.0).collect();
+    let (_, svg) = blue_pixels(
+        "scaled",
+        &[("low".into(), two_tasks), ("scaled-x2".into(), one_task)],
+    );
+    assert!(svg.contains("low") && !svg.contains("scaled-x2"), "{svg}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn the_report_scores_agreement_with_the_paper_and_the_trials_a_difference_needs() {
     use sinkbench_bench::results::agreement::{
         agreement_markdown, paired_scores, power_markdown, reference_key,

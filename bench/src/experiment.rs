@@ -634,14 +634,20 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
         ));
     }
     std::fs::write(opts.out.join("report.md"), md)?;
-    plots::write_axis_plots(&opts.out, "report-axes", &runs)?;
+    // Like the paper's figures, one bar per arm, its model seeds' trials together.
+    plots::write_axis_plots(&opts.out, "report-axes", &pooled(&grouped))?;
     Ok(())
 }
 
 /// Power for the report's comparisons, each arm's seeds pooled (their trials together), so a
 /// cell's trial count is per arm over its seeds.
 fn power_section(grouped: &[ArmRuns]) -> String {
-    let pooled: Vec<(String, Vec<TrialRow>)> = grouped
+    agreement::power_markdown_for(&pooled(grouped), COMPARISONS)
+}
+
+/// Each arm's trials, its model seeds' together.
+fn pooled(grouped: &[ArmRuns]) -> Vec<(String, Vec<TrialRow>)> {
+    grouped
         .iter()
         .map(|g| {
             let rows = g
@@ -651,8 +657,7 @@ fn power_section(grouped: &[ArmRuns]) -> String {
                 .collect();
             (g.name.clone(), rows)
         })
-        .collect();
-    agreement::power_markdown_for(&pooled, COMPARISONS)
+        .collect()
 }
 
 /// The scaling table: `ecot-gt` and `rad` of the first seed at 1x (the main arms) and at each

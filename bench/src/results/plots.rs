@@ -24,15 +24,31 @@ pub(crate) fn register_font() {
     });
 }
 
-/// Bar colours, one per run (colour-blind-safe Okabe-Ito order).
-const PALETTE: [RGBColor; 6] = [
+/// Bar colours, one per run (colour-blind-safe Okabe-Ito order, grey for its black, which
+/// the error bars use).
+const PALETTE: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(230, 159, 0),
     RGBColor(0, 158, 115),
     RGBColor(204, 121, 167),
     RGBColor(86, 180, 233),
     RGBColor(213, 94, 0),
+    RGBColor(240, 228, 66),
+    RGBColor(153, 153, 153),
 ];
+
+/// The score axis's top: room above the highest interval for the legend, in tenths, from 0.3
+/// (scores near 0 stay readable) to 1.2 (a full score and the legend).
+fn y_top(b: &Bars) -> f64 {
+    let hi = b
+        .cells
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|c| c.hi)
+        .fold(0.0, f64::max);
+    ((hi * 2.0 * 10.0).ceil() / 10.0).clamp(0.3, 1.2)
+}
 
 /// What a bar chart shows: groups (axes, then "all") by runs.
 #[derive(Debug)]
@@ -52,7 +68,15 @@ fn bars(runs: &[(String, Vec<TrialRow>)]) -> Bars {
         }
     }
     groups.push("all".into());
-    let names: Vec<String> = runs.iter().map(|(n, _)| n.clone()).collect();
+    // A run with no aggregate (a scaled model scored on one task) has no bar to draw.
+    let names: Vec<String> = runs
+        .iter()
+        .map(|(n, _)| n.clone())
+        .filter(|n| {
+            all.iter()
+                .any(|c| &c.run == n && c.level != "task" && c.n > 0)
+        })
+        .collect();
     let cells = groups
         .iter()
         .map(|g| {
@@ -93,7 +117,7 @@ where
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(52)
-        .build_cartesian_2d(0.5f64..n + 0.5, 0f64..1.2)
+        .build_cartesian_2d(0.5f64..n + 0.5, 0f64..y_top(b))
         .map_err(err)?;
     let groups = b.groups.clone();
     chart
