@@ -2,7 +2,7 @@
 //! (Wilson for success rates, bootstrap for partial-credit means), n, and the paper's
 //! real-robot reference beside it. Tasks are rows grouped by axis; runs (policies) are columns.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -81,11 +81,15 @@ pub fn cells(runs: &[(String, Vec<TrialRow>)]) -> Vec<Cell> {
     // An aggregate of a run that lacks some of its tasks (a RAD-A model scored on its own
     // axis, a scaled one on one task) would be a mean over other tasks than its
     // neighbours': it is left empty.
-    let covers = |rows: &[TrialRow], axis: Option<&String>| {
+    let has: Vec<BTreeSet<&str>> = runs
+        .iter()
+        .map(|(_, rows)| rows.iter().map(|r| r.task.as_str()).collect())
+        .collect();
+    let covers = |k: usize, axis: Option<&String>| {
         order
             .iter()
             .filter(|(a, _)| axis.is_none_or(|x| a == x))
-            .all(|(_, task)| rows.iter().any(|r| &r.task == task))
+            .all(|(_, task)| has[k].contains(task.as_str()))
     };
     let mut out = Vec::new();
     for axis in &axes {
@@ -95,19 +99,15 @@ pub fn cells(runs: &[(String, Vec<TrialRow>)]) -> Vec<Cell> {
                 out.push(cell("task", a, task, run, &rs));
             }
         }
-        for (run, rows) in runs {
-            let rs: Vec<&TrialRow> = match covers(rows, Some(axis)) {
-                true => rows.iter().filter(|r| &r.axis == axis).collect(),
-                false => Vec::new(),
-            };
+        for (k, (run, rows)) in runs.iter().enumerate() {
+            let whole = covers(k, Some(axis));
+            let rs: Vec<&TrialRow> = rows.iter().filter(|r| whole && &r.axis == axis).collect();
             out.push(cell("axis", axis, "", run, &rs));
         }
     }
-    for (run, rows) in runs {
-        let rs: Vec<&TrialRow> = match covers(rows, None) {
-            true => rows.iter().collect(),
-            false => Vec::new(),
-        };
+    for (k, (run, rows)) in runs.iter().enumerate() {
+        let whole = covers(k, None);
+        let rs: Vec<&TrialRow> = rows.iter().filter(|_| whole).collect();
         out.push(cell("all", "", "", run, &rs));
     }
     out
