@@ -502,6 +502,9 @@ fn the_scaling_table_scores_each_model_on_the_scaled_tasks_trials_only() {
             )
         })
         .collect();
+    // A trial whose policy failed scored nothing, and is counted: the columns stay paired.
+    let mut scaled = scaled;
+    scaled[3].termination = "policy_error: invalid action".into();
     let tasks = ["pick_up_tape".to_string()].into_iter().collect();
     let md = scaling_markdown(
         "pick up the tape",
@@ -530,5 +533,5 @@ fn the_scaling_table_scores_each_model_on_the_scaled_tasks_trials_only() {
         )),
         "{md}"
     );
-    assert!(md.contains("n=4, 240 videos |"), "{md}");
+    assert!(md.contains("n=4 (1 failed), 240 videos |"), "{md}");
 }

@@ -24,7 +24,7 @@ pub struct ScalingRun<'a> {
 }
 
 /// The table: a row per recipe, a column per factor, each cell the mean score with its 95%
-/// interval over the trials of `tasks`, and the trial count.
+/// interval over the trials of `tasks`, and the trial count (a failed trial scores 0).
 pub fn scaling_markdown(
     instruction: &str,
     tasks: &BTreeSet<String>,
@@ -60,15 +60,18 @@ pub fn scaling_markdown(
                 .iter()
                 .find(|r| r.recipe == recipe && r.factor == *f)
                 .map(|r| {
-                    let scores: Vec<f64> = r
-                        .rows
-                        .iter()
-                        .filter(|t| tasks.contains(&t.task) && !t.failed())
-                        .map(|t| t.score)
-                        .collect();
+                    // A failed trial (the policy's output unreadable, say) is a trial
+                    // that scored nothing, as in the summary tables: the cells stay paired.
+                    let rows: Vec<&TrialRow> =
+                        r.rows.iter().filter(|t| tasks.contains(&t.task)).collect();
+                    let scores: Vec<f64> = rows.iter().map(|t| t.score).collect();
+                    let failed = match rows.iter().filter(|t| t.failed()).count() {
+                        0 => String::new(),
+                        k => format!(" ({k} failed)"),
+                    };
                     let (m, lo, hi) = score_interval(&scores);
                     format!(
-                        " {m:.2} [{lo:.2}, {hi:.2}], n={}, {} videos |",
+                        " {m:.2} [{lo:.2}, {hi:.2}], n={}{failed}, {} videos |",
                         scores.len(),
                         r.videos
                     )
