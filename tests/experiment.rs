@@ -161,6 +161,29 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         assert!(report.contains(section), "{section} in:\n{report}");
     }
     assert!(!report.contains("Interim"), "{report}");
+    // Each scaled model against its recipe at 1x, and RAD against ECoT-GT at that factor, on
+    // the scaled task's trials only (one here); the main arms on every task's (two).
+    let pairs_overall = |b: &str, a: &str| {
+        let head = format!("**{b}** against **{a}**\n");
+        let at = report
+            .find(&head)
+            .unwrap_or_else(|| panic!("{head} in:\n{report}"));
+        let section = &report[at..];
+        let row = section
+            .lines()
+            .find(|l| l.starts_with("| all | **all** |"))
+            .unwrap();
+        row.split('|')
+            .nth(3)
+            .unwrap()
+            .trim()
+            .parse::<usize>()
+            .unwrap()
+    };
+    assert_eq!(pairs_overall("rad", "ecot"), 2);
+    assert_eq!(pairs_overall("rad-x2", "rad"), 1);
+    assert_eq!(pairs_overall("ecot-gt-x2", "ecot-gt"), 1);
+    assert_eq!(pairs_overall("rad-x2", "ecot-gt-x2"), 1);
     // Power is for the report's comparisons, each arm's seeds pooled, not for every pair of
     // models.
     assert!(

@@ -164,19 +164,45 @@ impl Arm {
     }
 }
 
-/// The report's paired comparisons, (B, A): B against A. Each RAD-A model against RAD on
-/// its axis's trials (the paper's question: do one axis's videos alone do as well?).
-pub const COMPARISONS: &[(&str, &str)] = &[
+/// The report's fixed paired comparisons, (B, A): B against A.
+pub const MAIN_COMPARISONS: &[(&str, &str)] = &[
     ("rad", "ecot"),
     ("rad", "ecot-gt"),
     ("ecot-gt", "ecot"),
     ("ecot", "openvla"),
-    ("rad-a-compositional", "rad"),
-    ("rad-a-new_object", "rad"),
-    ("rad-a-new_scene", "rad"),
 ];
 
 impl ExperimentOptions {
+    /// The report's paired comparisons, (B, A): B against A. The main arms'
+    /// ([`MAIN_COMPARISONS`]); each RAD-A against RAD on its axis's trials (the paper's
+    /// question: do one axis's videos alone do as well?); and for each scaling factor, each
+    /// scaled model against its recipe at 1x and RAD against ECoT-GT at that factor, on the
+    /// scaled task's trials (does more video help, and which recipe uses it better?).
+    pub fn comparisons(&self) -> Vec<(String, String)> {
+        let mut out: Vec<(String, String)> = MAIN_COMPARISONS
+            .iter()
+            .map(|(b, a)| (b.to_string(), a.to_string()))
+            .collect();
+        let arm = |recipe, axis, scale| Arm {
+            recipe,
+            axis,
+            seed: 0,
+            scale,
+        };
+        let rad = arm(Recipe::Rad, None, None).group();
+        for &axis in &self.rad_a_axes {
+            out.push((arm(Recipe::RadA, Some(axis), None).group(), rad.clone()));
+        }
+        for &f in self.scaling.iter().flat_map(|s| &s.factors) {
+            let gt = arm(Recipe::EcotGt, None, Some(f)).group();
+            let scaled_rad = arm(Recipe::Rad, None, Some(f)).group();
+            out.push((gt.clone(), arm(Recipe::EcotGt, None, None).group()));
+            out.push((scaled_rad.clone(), rad.clone()));
+            out.push((scaled_rad, gt));
+        }
+        out
+    }
+
     /// The arms, in the order they are trained.
     pub fn arms(&self) -> Vec<Arm> {
         let mut arms = Vec::new();
@@ -611,13 +637,15 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     }
     md.push_str(&summary::markdown(&runs, &refs));
     md.push_str(&agreement::agreement_markdown(&runs, &keys, &refs));
-    md.push_str(&arms::comparisons_markdown(&grouped, COMPARISONS));
+    let owned = opts.comparisons();
+    let pairs: Vec<(&str, &str)> = owned
+        .iter()
+        .map(|(b, a)| (b.as_str(), a.as_str()))
+        .collect();
+    md.push_str(&arms::comparisons_markdown(&grouped, &pairs));
     md.push_str(&reasoning::reasoning_markdown(&grouped));
-    md.push_str(&reasoning::reasoning_comparisons_markdown(
-        &grouped,
-        COMPARISONS,
-    ));
-    md.push_str(&power_section(&grouped));
+    md.push_str(&reasoning::reasoning_comparisons_markdown(&grouped, &pairs));
+    md.push_str(&power_section(&grouped, &pairs));
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
@@ -641,8 +669,8 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
 
 /// Power for the report's comparisons, each arm's seeds pooled (their trials together), so a
 /// cell's trial count is per arm over its seeds.
-fn power_section(grouped: &[ArmRuns]) -> String {
-    agreement::power_markdown_for(&pooled(grouped), COMPARISONS)
+fn power_section(grouped: &[ArmRuns], pairs: &[(&str, &str)]) -> String {
+    agreement::power_markdown_for(&pooled(grouped), pairs)
 }
 
 /// Each arm's trials, its model seeds' together.
