@@ -312,7 +312,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         report.contains("| train/rad-s0 (regenerated) |"),
         "{report}"
     );
-    assert!(report.contains(" (2 sittings) |"), "{report}");
+    assert!(report.contains(" (2 processes) |"), "{report}");
 }
 
 #[test]

@@ -649,12 +649,12 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
-    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run over several sittings (each resuming the last) counts them all.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
+    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run by several processes (each resuming the last: a sitting's end, or a restart) counts them all, and says how many.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in records(&opts.out)? {
         let again = if r.regenerated { " (regenerated)" } else { "" };
         let sittings = match r.sittings {
             1 => String::new(),
-            n => format!(" ({n} sittings)"),
+            n => format!(" ({n} processes)"),
         };
         md.push_str(&format!(
             "| {}{again} | {:.0}{sittings} | {} |\n",
