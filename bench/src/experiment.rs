@@ -645,32 +645,29 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     md.push_str(&arms::comparisons_markdown(&grouped, &pairs));
     md.push_str(&reasoning::reasoning_markdown(&grouped));
     md.push_str(&reasoning::reasoning_comparisons_markdown(&grouped, &pairs));
-    md.push_str(&power_section(&grouped, &pairs));
+    // Power and the plot take each arm's seeds pooled (their trials together): power's trial
+    // counts are per arm over its seeds, and the plot, like the paper's figures, has one bar
+    // per arm.
+    let pooled = pooled(&grouped);
+    md.push_str(&agreement::power_markdown_for(&pooled, &pairs));
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
     md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run by several processes (each resuming the last: a sitting's end, or a restart) counts them all, and says how many.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
     for r in records(&opts.out)? {
         let again = if r.regenerated { " (regenerated)" } else { "" };
-        let sittings = match r.sittings {
+        let processes = match r.sittings {
             1 => String::new(),
             n => format!(" ({n} processes)"),
         };
         md.push_str(&format!(
-            "| {}{again} | {:.0}{sittings} | {} |\n",
+            "| {}{again} | {:.0}{processes} | {} |\n",
             r.stage, r.wall_s, r.machine
         ));
     }
     std::fs::write(opts.out.join("report.md"), md)?;
-    // Like the paper's figures, one bar per arm, its model seeds' trials together.
-    plots::write_axis_plots(&opts.out, "report-axes", &pooled(&grouped))?;
+    plots::write_axis_plots(&opts.out, "report-axes", &pooled)?;
     Ok(())
-}
-
-/// Power for the report's comparisons, each arm's seeds pooled (their trials together), so a
-/// cell's trial count is per arm over its seeds.
-fn power_section(grouped: &[ArmRuns], pairs: &[(&str, &str)]) -> String {
-    agreement::power_markdown_for(&pooled(grouped), pairs)
 }
 
 /// Each arm's trials, its model seeds' together.
