@@ -49,6 +49,8 @@ pub const BATCH: usize = 16;
 pub const VOCAB: usize = 894;
 
 fn train_step(c: &mut Criterion) {
+    // As the `sinkbench` binary runs its models.
+    sinkbench_policies::prismatic::set_candle_threads();
     let spec = ModelSize::Small.spec();
     let mut vb = VocabBuilder::default();
     vb.add("a chain").unwrap();
@@ -95,6 +97,8 @@ fn train_step(c: &mut Criterion) {
 }
 
 fn inference(c: &mut Criterion) {
+    // As the `sinkbench` binary runs its models.
+    sinkbench_policies::prismatic::set_candle_threads();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::var_os("SINKBENCH_CHECKPOINT")
         .map(PathBuf::from)

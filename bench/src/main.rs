@@ -85,6 +85,8 @@ fn main() -> Result<()> {
     // Before any thread starts: software rendering frees and refaults large blocks otherwise.
     sinkbench_sim::render::keep_freed_memory();
     private_runtime_dir();
+    // Before any thread starts: candle counts cores at every matrix product and spins threads otherwise.
+    sinkbench_policies::prismatic::set_candle_threads();
     let cli = Cli::parse();
     // The main job with no arguments finishes (or leaves alone) its previous run.
     let main_job = eval_cmd::EvalArgs {

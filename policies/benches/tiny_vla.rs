@@ -19,6 +19,8 @@ use sinkbench_policies::{CameraImage, EpisodeInfo, Observation, Policy};
 const INSTRUCTION: &str = "put the carrot on the plate";
 
 fn bench(c: &mut Criterion) {
+    // As the `sinkbench` binary runs its models.
+    sinkbench_policies::prismatic::set_candle_threads();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/tiny-ecot");
     let model = Arc::new(PrismaticVla::load(&dir, &Device::Cpu).expect("fixture loads"));
     let img = image::open(dir.join("image.png")).unwrap().to_rgb8();

@@ -8,7 +8,8 @@
 //! running at once; [`policy`] turns the tokens into an ECoT chain (crate::ecot) and
 //! a Bridge action (crate::openvla). [`config`] and [`weights`] read the checkpoint folder;
 //! [`init`] lists the tensors of a model that starts from nothing (`sinkbench train`), which
-//! trains through [`kernels`] and, on the CPU, the fused backward passes of [`grad_ops`].
+//! trains through [`kernels`] and, on the CPU, the fused backward passes of [`grad_ops`];
+//! [`threads`] sets candle's CPU threads once per process.
 //!
 //! The golden tests (tests/policies_golden.rs) check every stage against a tiny checkpoint of
 //! the exact architecture built with timm and transformers (policies/reference/).
@@ -24,6 +25,7 @@ pub mod model;
 pub mod policy;
 pub mod preprocess;
 pub mod projector;
+pub mod threads;
 pub mod vit;
 pub mod weights;
 
@@ -33,3 +35,4 @@ pub use error::ModelError;
 pub use kernels::Kernels;
 pub use model::{Generation, GenerationRequest, PrismaticVla};
 pub use policy::{checkpoint_hash, Preset, VlaOptions, VlaPolicy};
+pub use threads::set_candle_threads;
