@@ -51,6 +51,7 @@ pub const VOCAB: usize = 894;
 fn train_step(c: &mut Criterion) {
     // As the `sinkbench` binary runs its models.
     sinkbench_policies::prismatic::set_candle_threads();
+    sinkbench_bench::allocator::keep_freed_pages();
     let spec = ModelSize::Small.spec();
     let mut vb = VocabBuilder::default();
     vb.add("a chain").unwrap();
@@ -99,6 +100,7 @@ fn train_step(c: &mut Criterion) {
 fn inference(c: &mut Criterion) {
     // As the `sinkbench` binary runs its models.
     sinkbench_policies::prismatic::set_candle_threads();
+    sinkbench_bench::allocator::keep_freed_pages();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::var_os("SINKBENCH_CHECKPOINT")
         .map(PathBuf::from)

@@ -9,6 +9,8 @@
 
 pub mod action_noise;
 pub mod agreement;
+#[cfg(not(target_env = "msvc"))]
+pub mod allocator;
 pub mod collect;
 pub mod compare;
 pub mod dataset;

@@ -82,8 +82,11 @@ fn private_runtime_dir() {
 }
 
 fn main() -> Result<()> {
-    // Before any thread starts: software rendering frees and refaults large blocks otherwise.
+    // Before any thread starts: software rendering frees and refaults large blocks otherwise,
+    // and so would training, under mimalloc's default purging.
     sinkbench_sim::render::keep_freed_memory();
+    #[cfg(not(target_env = "msvc"))]
+    sinkbench_bench::allocator::keep_freed_pages();
     private_runtime_dir();
     // Before any thread starts: candle counts cores at every matrix product and spins threads otherwise.
     sinkbench_policies::prismatic::set_candle_threads();
