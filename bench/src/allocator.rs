@@ -28,10 +28,12 @@ pub fn keep_freed_pages() {
 }
 
 /// mimalloc's purge delay now, in milliseconds (-1: never).
-pub fn purge_delay_ms() -> i64 {
+pub fn purge_delay_ms() -> std::ffi::c_long {
     // SAFETY: mi_option_get reads one option slot.
     #[allow(unsafe_code)]
-    i64::from(unsafe { libmimalloc_sys::mi_option_get(PURGE_DELAY) })
+    unsafe {
+        libmimalloc_sys::mi_option_get(PURGE_DELAY)
+    }
 }
 
 #[cfg(test)]
