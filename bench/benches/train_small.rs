@@ -50,8 +50,7 @@ pub const VOCAB: usize = 894;
 
 fn train_step(c: &mut Criterion) {
     // As the `sinkbench` binary runs its models.
-    sinkbench_policies::prismatic::set_candle_threads();
-    sinkbench_bench::allocator::keep_freed_pages();
+    sinkbench_bench::process::prepare();
     let spec = ModelSize::Small.spec();
     let mut vb = VocabBuilder::default();
     vb.add("a chain").unwrap();
@@ -99,8 +98,7 @@ fn train_step(c: &mut Criterion) {
 
 fn inference(c: &mut Criterion) {
     // As the `sinkbench` binary runs its models.
-    sinkbench_policies::prismatic::set_candle_threads();
-    sinkbench_bench::allocator::keep_freed_pages();
+    sinkbench_bench::process::prepare();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = std::env::var_os("SINKBENCH_CHECKPOINT")
         .map(PathBuf::from)

@@ -1,7 +1,7 @@
 //! How the `sinkbench` binary's allocator (mimalloc) treats freed memory.
 //!
-//! Where it sits in the data flow: `main` (and the benches that time what it runs) call
-//! [`keep_freed_pages`] first thing; every allocation of training, evaluation and
+//! Where it sits in the data flow: [`crate::process::prepare`] calls [`keep_freed_pages`]
+//! first thing in `main` (and in the benches that time what it runs); every allocation of training, evaluation and
 //! collection then goes through mimalloc with that setting.
 //!
 //! mimalloc 3 hands freed pages back to the kernel ("purges" them) a second after they were
@@ -42,13 +42,14 @@ mod tests {
 
     #[test]
     fn the_option_is_mimallocs_purge_delay_and_is_turned_off() {
-        if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        let left_to_us = std::env::var_os("MIMALLOC_PURGE_DELAY").is_none();
+        if left_to_us {
             // mimalloc 3's documented default for purge_delay: 1000 ms. Another index
             // (an upgrade that renumbers the options) reads another default.
             assert_eq!(purge_delay_ms(), 1000);
         }
         keep_freed_pages();
-        if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        if left_to_us {
             assert_eq!(purge_delay_ms(), -1);
         }
     }

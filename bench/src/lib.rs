@@ -20,6 +20,7 @@ pub mod folder_lock;
 pub mod merge;
 pub mod observe;
 pub mod policy_spec;
+pub mod process;
 pub mod render_cmd;
 pub mod results;
 pub mod runner;

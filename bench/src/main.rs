@@ -82,14 +82,10 @@ fn private_runtime_dir() {
 }
 
 fn main() -> Result<()> {
-    // Before any thread starts: software rendering frees and refaults large blocks otherwise,
-    // and so would training, under mimalloc's default purging.
-    sinkbench_sim::render::keep_freed_memory();
-    #[cfg(not(target_env = "msvc"))]
-    sinkbench_bench::allocator::keep_freed_pages();
+    // Before any thread starts: rendering and training free and refault large blocks
+    // otherwise, and candle counts cores at every matrix product.
+    sinkbench_bench::process::prepare();
     private_runtime_dir();
-    // Before any thread starts: candle counts cores at every matrix product and spins threads otherwise.
-    sinkbench_policies::prismatic::set_candle_threads();
     let cli = Cli::parse();
     // The main job with no arguments finishes (or leaves alone) its previous run.
     let main_job = eval_cmd::EvalArgs {
