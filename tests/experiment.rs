@@ -346,3 +346,41 @@ fn a_rad_a_model_is_scored_on_its_axis_and_the_others_on_every_task() {
     }
     assert!(arms.iter().filter(|a| a.axis.is_some()).count() == 2);
 }
+
+#[test]
+fn a_folder_refuses_a_command_that_asks_for_another_plan() {
+    let dir = std::env::temp_dir().join(format!("sinkbench-plan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = options(&dir);
+    // The first command records its plan; the same plan again passes, whatever the jobs.
+    sinkbench_bench::experiment_plan::check_or_record(&opts).unwrap();
+    let plan = std::fs::read_to_string(opts.out.join("plan.json")).unwrap();
+    assert!(plan.contains("\"steps\": 6"), "{plan}");
+    assert!(
+        plan.contains("\"suites\": [\n    \"compositional.yaml\""),
+        "{plan}"
+    );
+    let mut same = opts.clone();
+    same.jobs = 7;
+    sinkbench_bench::experiment_plan::check_or_record(&same).unwrap();
+    // Another step count and seed list: refused, naming both, before anything runs.
+    let mut other = opts.clone();
+    other.steps = 900;
+    other.seeds = vec![0, 1];
+    let err = format!("{:#}", run(&other, assets(), false).unwrap_err());
+    assert!(
+        err.contains("steps: the run has 6, this command 900"),
+        "{err}"
+    );
+    assert!(
+        err.contains("seeds: the run has [0], this command [0,1]"),
+        "{err}"
+    );
+    assert!(err.contains("hint:"), "{err}");
+    assert!(!opts.data.exists(), "nothing ran");
+    assert_eq!(
+        std::fs::read_to_string(opts.out.join("plan.json")).unwrap(),
+        plan
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,6 +12,8 @@
 //! they finish. On a fresh machine, with OUT committed and `--data`, `--checkpoints` empty, a
 //! dataset or a model that is recorded as done is regenerated (bit for bit, from its seeds)
 //! only where an evaluation still to run needs it, and the regeneration is recorded as such.
+//! A folder holds one run: `OUT/plan.json` ([`crate::experiment_plan`]) records its options,
+//! and a command asking for another plan stops before it runs anything.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -357,7 +359,7 @@ fn regenerable(
 
 /// Runs the whole experiment (what is not done yet).
 pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Result<()> {
-    std::fs::create_dir_all(&opts.out)?;
+    crate::experiment_plan::check_or_record(opts)?;
     let robot = opts.data.join("robot");
     let hand = opts.data.join("hand");
     let done = finished(&opts.out)?;

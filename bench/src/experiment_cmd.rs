@@ -32,8 +32,9 @@ pub struct RadArgs {
     /// Model size.
     #[arg(long = "config", value_enum, default_value = "small")]
     pub size: ModelSize,
-    /// Training steps per model.
-    #[arg(long, default_value_t = 1200)]
+    /// Training steps per model. 900 fits the whole plan into the 6-hour budget on a 2-core
+    /// machine without a GPU (docs/experiment-rad.md, "The cost").
+    #[arg(long, default_value_t = 900)]
     pub steps: usize,
     /// Frames per batch.
     #[arg(long, default_value_t = 16)]
@@ -136,6 +137,7 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         chain: a.chain.recorded(),
     };
     if a.report_only {
+        sinkbench_bench::experiment_plan::check_or_record(&opts)?;
         report(&opts, &SimAssets::load_default()?)?;
     } else {
         run(&opts, &SimAssets::load_default()?, true)?;

@@ -15,6 +15,7 @@ pub mod collect;
 pub mod compare;
 pub mod dataset;
 pub mod experiment;
+pub mod experiment_plan;
 pub mod expert;
 pub mod folder_lock;
 pub mod merge;
