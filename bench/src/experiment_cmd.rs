@@ -33,7 +33,7 @@ pub struct RadArgs {
     #[arg(long = "config", value_enum, default_value = "small")]
     pub size: ModelSize,
     /// Training steps per model. 900 fits the whole plan into the 6-hour budget on a 2-core
-    /// machine without a GPU (docs/experiment-rad.md, "The cost").
+    /// machine without a GPU (docs/experiment-rad.md, "The 6-hour run").
     #[arg(long, default_value_t = 900)]
     pub steps: usize,
     /// Frames per batch.

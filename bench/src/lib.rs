@@ -30,3 +30,4 @@ pub mod stats;
 pub mod tasks_cmd;
 pub mod train;
 pub mod trial;
+pub mod workers;

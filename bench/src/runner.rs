@@ -1,4 +1,5 @@
-//! `sinkbench eval`: every task's trials, in parallel with rayon, written as they finish.
+//! `sinkbench eval`: every task's trials, in parallel on plain threads ([`crate::workers`]),
+//! written as they finish.
 //!
 //! Work is the list of (task, trial) pairs in suite order; `--shard i/n` keeps every n-th from
 //! i. Each finished trial is appended and flushed to trials.csv (its steps to steps.jsonl
@@ -12,7 +13,6 @@ use std::sync::Mutex;
 use anyhow::{bail, Context, Result};
 use globset::{Glob, GlobSetBuilder};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::{load_task_sets, Task};
 
@@ -197,60 +197,55 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
     ));
     let writer = Mutex::new(());
     let adapter: Mutex<Option<String>> = Mutex::new(None);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
-        .build()?;
-    let results: Vec<Result<()>> = pool.install(|| {
-        todo.par_iter()
-            .map(|&(t, k)| -> Result<()> {
-                let task = &tasks[t];
-                let mut policy = spec.build();
-                let outcome = run_trial(task, assets, &opts.trial, opts.seed, k, policy.as_mut());
-                let (row, lines) = match &outcome {
-                    Ok(o) => {
-                        if let (Some(a), Ok(mut slot)) = (&o.adapter, adapter.lock()) {
-                            slot.get_or_insert_with(|| a.clone());
-                        }
-                        let lines = o
-                            .records
-                            .iter()
-                            .map(|r| {
-                                serde_json::json!({"task": task.id, "trial": k, "record": r})
-                                    .to_string()
-                            })
-                            .collect::<Vec<_>>();
-                        (row_of(task, spec, o), lines)
+    // Plain threads, not a rayon pool: a trial blocks on the batcher (crate::workers).
+    let results: Vec<Result<()>> =
+        crate::workers::run_on_threads(&todo, opts.jobs.max(1), |&(t, k)| -> Result<()> {
+            let task = &tasks[t];
+            let mut policy = spec.build();
+            let outcome = run_trial(task, assets, &opts.trial, opts.seed, k, policy.as_mut());
+            let (row, lines) = match &outcome {
+                Ok(o) => {
+                    if let (Some(a), Ok(mut slot)) = (&o.adapter, adapter.lock()) {
+                        slot.get_or_insert_with(|| a.clone());
                     }
-                    Err(e) => (
-                        failed_row(task, spec, opts.seed, k, &format!("{e:#}")),
-                        Vec::new(),
-                    ),
-                };
-                if let Ok(o) = &outcome {
-                    if opts.trial.keep_images {
-                        save_images(&opts.out, &task.id, k, &o.records)?;
-                    }
-                    if opts.trial.videos {
-                        video::write_trial_gif(&opts.out, &task.id, k, &o.records)?;
-                    }
+                    let lines = o
+                        .records
+                        .iter()
+                        .map(|r| {
+                            serde_json::json!({"task": task.id, "trial": k, "record": r})
+                                .to_string()
+                        })
+                        .collect::<Vec<_>>();
+                    (row_of(task, spec, o), lines)
                 }
-                let _guard = writer
-                    .lock()
-                    .map_err(|_| anyhow::anyhow!("writer poisoned"))?;
-                if opts.trial.keep_steps {
-                    append_lines(&steps_path, &lines)?;
+                Err(e) => (
+                    failed_row(task, spec, opts.seed, k, &format!("{e:#}")),
+                    Vec::new(),
+                ),
+            };
+            if let Ok(o) = &outcome {
+                if opts.trial.keep_images {
+                    save_images(&opts.out, &task.id, k, &o.records)?;
                 }
-                append_rows(&csv_path, std::slice::from_ref(&row))?;
-                if let Ok(mut t) = tally.lock() {
-                    t.0 += row.score;
-                    t.1 += 1;
-                    bar.set_message(format!("mean score {:.2}", t.0 / t.1 as f64));
+                if opts.trial.videos {
+                    video::write_trial_gif(&opts.out, &task.id, k, &o.records)?;
                 }
-                bar.inc(1);
-                Ok(())
-            })
-            .collect()
-    });
+            }
+            let _guard = writer
+                .lock()
+                .map_err(|_| anyhow::anyhow!("writer poisoned"))?;
+            if opts.trial.keep_steps {
+                append_lines(&steps_path, &lines)?;
+            }
+            append_rows(&csv_path, std::slice::from_ref(&row))?;
+            if let Ok(mut t) = tally.lock() {
+                t.0 += row.score;
+                t.1 += 1;
+                bar.set_message(format!("mean score {:.2}", t.0 / t.1 as f64));
+            }
+            bar.inc(1);
+            Ok(())
+        });
     bar.finish_and_clear();
     for r in results {
         r?;
