@@ -94,7 +94,7 @@ pub struct ExperimentOptions {
 /// videos of one task, scored on that task's evaluation tasks. The hand collection gets the
 /// largest factor's episodes of the scaled human tasks; every other model trains on the
 /// first `episodes_per_task` of them (1x), as if the collection had stopped there.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Scaling {
     /// The instruction, for the report (`pick up the tape`).
     pub instruction: String,

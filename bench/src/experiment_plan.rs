@@ -29,14 +29,6 @@ pub fn plan(opts: &ExperimentOptions) -> BTreeMap<String, Value> {
         let shown = p.strip_prefix(&tasks_dir).unwrap_or(&p);
         Value::String(shown.display().to_string())
     };
-    let scaling = opts.scaling.as_ref().map(|s| {
-        serde_json::json!({
-            "instruction": s.instruction,
-            "human_tasks": s.human_tasks,
-            "eval_tasks": s.eval_tasks,
-            "factors": s.factors,
-        })
-    });
     let entries = [
         ("robot_suite", path(&opts.robot_suite)),
         ("human_suite", path(&opts.human_suite)),
@@ -61,7 +53,7 @@ pub fn plan(opts: &ExperimentOptions) -> BTreeMap<String, Value> {
         ("freeze_every", serde_json::json!(opts.freeze_every)),
         ("max_new_tokens", serde_json::json!(opts.max_new_tokens)),
         ("rad_a_axes", serde_json::json!(opts.rad_a_axes)),
-        ("scaling", serde_json::json!(scaling)),
+        ("scaling", serde_json::json!(opts.scaling)),
         ("chain", serde_json::json!(opts.chain)),
     ];
     entries
