@@ -53,6 +53,7 @@ fn options(dir: &std::path::Path) -> ExperimentOptions {
                 .map(String::from)
                 .to_vec(),
         ),
+        overlap: true,
     }
 }
 
@@ -195,6 +196,28 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     // A rerun finds every stage done and redoes none.
     let stages = std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap();
     assert_eq!(stages.lines().count(), 2 + 2 * arms.len() + 1);
+    // Each model trained while the one before it was evaluated: both stages' records count
+    // the time they ran together, and the run's wall time counts it once.
+    let records = experiment::records(&opts.out).unwrap();
+    let shared: f64 = records.iter().map(|r| r.shared_s).sum();
+    assert!(shared > 0.0, "{stages}");
+    for r in &records {
+        assert!(r.shared_s <= r.wall_s, "{r:?}");
+        if r.stage.starts_with("data/") || r.stage == "report" || r.stage == "train/ecot-s0" {
+            assert_eq!(r.shared_s, 0.0, "nothing runs beside {}", r.stage);
+        }
+    }
+    let (sum, wall) = experiment::run_wall_s(&records);
+    assert!((sum - wall - shared / 2.0).abs() < 1e-9 && wall < sum);
+    // The report was written by the last stage, before its own record.
+    let (_, reported) = experiment::run_wall_s(&records[..records.len() - 1]);
+    assert!(
+        report.contains("| stage | wall time (s) | beside another stage (s) | machine |")
+            && report.contains(&format!(
+                "the run's wall time, with the time two stages ran at once counted once, is {reported:.0} s"
+            )),
+        "{report}"
+    );
     let t0 = std::time::Instant::now();
     run(&opts, assets(), false).unwrap();
     assert_eq!(
@@ -229,20 +252,26 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     );
     assert!(!opts.data.exists() && !opts.checkpoints.exists());
 
-    // One evaluation still to run there: the data and that arm's model are made again, bit
-    // for bit (the same checkpoint hash, the same trials), and no other model is.
+    // Two evaluations still to run there: the data and those arms' models are made again, bit
+    // for bit (the same checkpoint hash, the same trials), and no other model is. This time
+    // one stage at a time: what ran beside a stage before changes none of its bits.
     let key = |r: &sinkbench_bench::results::rows::TrialRow| {
         (r.seed, r.checkpoint.clone(), r.score.to_bits(), r.steps)
     };
-    let eval_dir = opts.out.join("evals").join("rad-s0");
-    let before: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
-        .unwrap()
-        .iter()
-        .map(key)
-        .collect();
+    let again = ["rad-s0", "openvla-s0"];
+    let trials = |arm: &str| -> Vec<_> {
+        read_rows(&opts.out.join("evals").join(arm).join("trials.csv"))
+            .unwrap()
+            .iter()
+            .map(key)
+            .collect()
+    };
+    let before: Vec<Vec<_>> = again.iter().map(|a| trials(a)).collect();
     let kept: String = stages
         .lines()
-        .filter(|l| !l.contains("\"eval/rad-s0\"") && !l.contains("\"report\""))
+        .filter(|l| {
+            !again.iter().any(|a| l.contains(&format!("\"eval/{a}\""))) && !l.contains("\"report\"")
+        })
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(opts.out.join("stages.jsonl"), &kept).unwrap();
@@ -251,7 +280,9 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     experiment::report(&opts, assets()).unwrap();
     let interim = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
     assert!(
-        interim.contains("**Interim report**: 6 of 7 models evaluated; still to run: rad-s0."),
+        interim.contains(
+            "**Interim report**: 5 of 7 models evaluated; still to run: rad-s0, openvla-s0."
+        ),
         "{interim}"
     );
     assert!(!interim.contains("**rad** against **ecot**"), "{interim}");
@@ -259,7 +290,11 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
         interim.contains("**ecot-gt** against **ecot**"),
         "{interim}"
     );
-    std::fs::remove_dir_all(&eval_dir).unwrap();
+    for arm in again {
+        std::fs::remove_dir_all(opts.out.join("evals").join(arm)).unwrap();
+    }
+    let mut opts = opts.clone();
+    opts.overlap = false;
     // As if an earlier process had run eval/rad-s0 for 5,000 s before a kill: its clock carries.
     // The data and the model it needs are made again first, each on its own clock.
     let clock = sinkbench_bench::stage_clock::file(&opts.out, "eval/rad-s0");
@@ -271,11 +306,7 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
     .unwrap();
     run(&opts, assets(), false).unwrap();
     assert!(!clock.exists());
-    let after: Vec<_> = read_rows(&eval_dir.join("trials.csv"))
-        .unwrap()
-        .iter()
-        .map(key)
-        .collect();
+    let after: Vec<Vec<_>> = again.iter().map(|a| trials(a)).collect();
     assert_eq!(after, before);
     let text = std::fs::read_to_string(opts.out.join("stages.jsonl")).unwrap();
     let added: Vec<serde_json::Value> = text[kept.len()..]
@@ -298,8 +329,14 @@ fn the_experiment_runs_end_to_end_and_resumes_without_redoing() {
             ("data/hand", true),
             ("train/rad-s0", true),
             ("eval/rad-s0", false),
+            ("train/openvla-s0", true),
+            ("eval/openvla-s0", false),
             ("report", false)
         ]
+    );
+    assert!(
+        added.iter().all(|v| v.get("shared_s").is_none()),
+        "one at a time, nothing ran beside another: {added:?}"
     );
     let eval = &added[3];
     assert!(eval["wall_s"].as_f64().unwrap() >= 5000.0, "{eval}");
@@ -352,7 +389,8 @@ fn a_folder_refuses_a_command_that_asks_for_another_plan() {
     let dir = std::env::temp_dir().join(format!("sinkbench-plan-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let opts = options(&dir);
-    // The first command records its plan; the same plan again passes, whatever the jobs.
+    // The first command records its plan; the same plan again passes, whatever the jobs and
+    // whether stages overlap.
     sinkbench_bench::experiment_plan::check_or_record(&opts).unwrap();
     let plan = std::fs::read_to_string(opts.out.join("plan.json")).unwrap();
     assert!(plan.contains("\"steps\": 6"), "{plan}");
@@ -362,6 +400,7 @@ fn a_folder_refuses_a_command_that_asks_for_another_plan() {
     );
     let mut same = opts.clone();
     same.jobs = 7;
+    same.overlap = !opts.overlap;
     sinkbench_bench::experiment_plan::check_or_record(&same).unwrap();
     // Another step count and seed list: refused, naming both, before anything runs.
     let mut other = opts.clone();

@@ -14,6 +14,13 @@
 //! only where an evaluation still to run needs it, and the regeneration is recorded as such.
 //! A folder holds one run: `OUT/plan.json` ([`crate::experiment_plan`]) records its options,
 //! and a command asking for another plan stops before it runs anything.
+//!
+//! Unless [`ExperimentOptions::overlap`] is off, each model trains while the one before it is
+//! evaluated, on a thread of its own: training leaves part of the cores idle (its elementwise
+//! ops run on one thread) and an evaluation fills them. No result depends on it (a model's
+//! weights and a trial's steps do not depend on what else runs), and each stage's record says
+//! how long another ran beside it ([`crate::stage_clock::Lanes`]), so the run's wall time is
+//! still read off stages.jsonl ([`run_wall_s`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
@@ -33,7 +40,7 @@ use crate::results::rows::{read_rows, TrialRow};
 use crate::results::scaling::{scaling_markdown, ScalingRun};
 use crate::results::{agreement, plots, reasoning, summary};
 use crate::runner::{evaluate, select_tasks, EvalOptions};
-use crate::stage_clock::{Carried, StageClock};
+use crate::stage_clock::{Carried, Lanes, StageClock};
 use crate::train::data::EpisodeCap;
 use crate::train::{train, ModelSize, Recipe, TrainOptions};
 use crate::trial::{EmbodimentKind, TrialConfig};
@@ -88,6 +95,9 @@ pub struct ExperimentOptions {
     /// The reasoning arms' chain, when shorter than ECoT's eight tags (`train --chain`):
     /// fewer tokens to train and to generate at every step.
     pub chain: Option<Vec<String>>,
+    /// Train each model while the one before it is evaluated (two stages at once); off, one
+    /// stage at a time. The results are the same.
+    pub overlap: bool,
 }
 
 /// The data-scaling study: `ecot-gt` and `rad` (first seed) trained again with more human
@@ -264,6 +274,25 @@ pub struct StageRecord {
     /// the stage's first record keeps its cost.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub regenerated: bool,
+    /// Of `wall_s`, the seconds another stage ran beside it (the next model's training beside
+    /// this evaluation, or the other way round).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shared_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The wall seconds of the stages in `records`, and of the run they make: their sum less the
+/// time two ran at once, counted once (at most two run at once, and each such second is in
+/// both their records). Regenerated stages are left out: they are a fresh machine's extra
+/// work, not the run's.
+pub fn run_wall_s(records: &[StageRecord]) -> (f64, f64) {
+    let first: Vec<&StageRecord> = records.iter().filter(|r| !r.regenerated).collect();
+    let sum: f64 = first.iter().map(|r| r.wall_s).sum();
+    let shared: f64 = first.iter().map(|r| r.shared_s).sum();
+    (sum, sum - shared / 2.0)
 }
 
 fn one() -> u32 {
@@ -275,7 +304,7 @@ fn is_one(n: &u32) -> bool {
 }
 
 /// Every record of stages.jsonl, in order.
-fn records(out: &Path) -> Result<Vec<StageRecord>> {
+pub fn records(out: &Path) -> Result<Vec<StageRecord>> {
     let path = out.join("stages.jsonl");
     if !path.exists() {
         return Ok(Vec::new());
@@ -305,7 +334,11 @@ fn finished(out: &Path) -> Result<BTreeMap<String, StageRecord>> {
     Ok(map)
 }
 
+/// Appends a stage's line to stages.jsonl: one write of the whole line, one writer at a
+/// time, so that two stages ending together cannot interleave (a reader meanwhile sees at
+/// worst a cut last line, which [`records`] skips).
 fn record(out: &Path, clock: Carried, regenerated: bool) -> Result<()> {
+    static WRITER: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let machine = format!(
         "{} cores, {}",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -317,19 +350,27 @@ fn record(out: &Path, clock: Carried, regenerated: bool) -> Result<()> {
         sittings: clock.sittings,
         machine,
         regenerated,
-    })?;
+        shared_s: clock.shared_s,
+    })? + "\n";
+    let _one = WRITER.lock().unwrap_or_else(|e| e.into_inner());
     let mut f = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(out.join("stages.jsonl"))?;
-    writeln!(f, "{line}")?;
+    f.write_all(line.as_bytes())?;
     f.sync_all()?;
     Ok(())
 }
 
 /// Runs `stage` unless stages.jsonl says it is done; whether it ran.
-fn stage(out: &Path, name: &str, log: bool, f: impl FnOnce() -> Result<()>) -> Result<bool> {
-    regenerable(out, name, true, false, log, f)
+fn stage(
+    out: &Path,
+    name: &str,
+    lanes: &Lanes,
+    log: bool,
+    f: impl FnOnce() -> Result<()>,
+) -> Result<bool> {
+    regenerable(out, name, true, false, lanes, log, f)
 }
 
 /// Runs `stage` whose output (a dataset, a checkpoint) regenerates from its seeds: when it is
@@ -340,6 +381,7 @@ fn regenerable(
     name: &str,
     present: bool,
     needed: bool,
+    lanes: &Lanes,
     log: bool,
     f: impl FnOnce() -> Result<()>,
 ) -> Result<bool> {
@@ -351,7 +393,7 @@ fn regenerable(
         let again = if done { " (regenerating)" } else { "" };
         eprintln!("experiment: {name}{again} ...");
     }
-    let clock = StageClock::start(out, name)?;
+    let clock = StageClock::start(out, name, lanes)?;
     f().with_context(|| format!("stage {name}"))?;
     record(out, clock.stop()?, done)?;
     Ok(true)
@@ -367,6 +409,7 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
     // An arm whose evaluation is still to run needs its model, and so the data.
     let pending = |a: &Arm| !done.contains_key(&a.eval_stage());
     let any_pending = arms.iter().any(pending);
+    let lanes = Lanes::default();
     for (name, embodiment, suite, tasks, seed, dir) in [
         (
             "data/robot",
@@ -393,55 +436,95 @@ pub fn run(opts: &ExperimentOptions, assets: &SimAssets, progress: bool) -> Resu
                 .collect(),
             _ => BTreeMap::new(),
         };
-        regenerable(&opts.out, name, dir.exists(), any_pending, progress, || {
-            let c = CollectOptions {
-                suites: vec![suite.clone()],
-                tasks: tasks.clone(),
-                embodiment,
-                episodes_per_task: opts.episodes_per_task,
-                max_attempts: 2 * opts.episodes_per_task + 2,
-                seed,
-                track_noise_px: 2.0,
-                track_noise_m: 0.003,
-                grip_rise: 0.0,
-                action_noise: 0.0,
-                deliberate_miss: 0.0,
-                misaim: 0.0,
-                task_episodes,
-            };
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let s = collect(&c, assets, opts.jobs.min(cores), None, dir)?;
-            if !s.complete {
-                bail!("{}: the collection did not finish", dir.display());
-            }
-            Ok(())
-        })?;
+        regenerable(
+            &opts.out,
+            name,
+            dir.exists(),
+            any_pending,
+            &lanes,
+            progress,
+            || {
+                let c = CollectOptions {
+                    suites: vec![suite.clone()],
+                    tasks: tasks.clone(),
+                    embodiment,
+                    episodes_per_task: opts.episodes_per_task,
+                    max_attempts: 2 * opts.episodes_per_task + 2,
+                    seed,
+                    track_noise_px: 2.0,
+                    track_noise_m: 0.003,
+                    grip_rise: 0.0,
+                    action_noise: 0.0,
+                    deliberate_miss: 0.0,
+                    misaim: 0.0,
+                    task_episodes,
+                };
+                let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+                let s = collect(&c, assets, opts.jobs.min(cores), None, dir)?;
+                if !s.complete {
+                    bail!("{}: the collection did not finish", dir.display());
+                }
+                Ok(())
+            },
+        )?;
     }
     if any_pending {
         check_layouts_distinct(opts, assets, &[&robot, &hand])?;
     }
     let device = crate::policy_spec::model_device(&opts.device)?;
-    for arm in &arms {
+    let evaluate_arm = |arm: &Arm| -> Result<()> {
         let ckpt = opts.checkpoints.join(arm.name());
-        regenerable(
-            &opts.out,
-            &format!("train/{}", arm.name()),
-            ckpt.join("model.safetensors").exists(),
-            pending(arm),
-            progress,
-            || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
-        )?;
-        keep_curves(&ckpt, &opts.out.join("train").join(arm.name()))?;
-        let evaluated = stage(&opts.out, &arm.eval_stage(), progress, || {
+        let evaluated = stage(&opts.out, &arm.eval_stage(), &lanes, progress, || {
             eval_arm(opts, arm, &ckpt, assets)
         })?;
         // An interim report over the arms evaluated so far, committed with each evaluation.
         if evaluated {
             report(opts, assets)?;
         }
-    }
-    stage(&opts.out, "report", progress, || report(opts, assets))?;
+        Ok(())
+    };
+    std::thread::scope(|scope| -> Result<()> {
+        // The evaluation running beside this thread's training, when overlapping.
+        let mut evaluating = None;
+        for arm in &arms {
+            let ckpt = opts.checkpoints.join(arm.name());
+            regenerable(
+                &opts.out,
+                &format!("train/{}", arm.name()),
+                ckpt.join("model.safetensors").exists(),
+                pending(arm),
+                &lanes,
+                progress,
+                || train_arm(opts, arm, &robot, &hand, &ckpt, &device, progress),
+            )?;
+            keep_curves(&ckpt, &opts.out.join("train").join(arm.name()))?;
+            if let Some(last) = evaluating.take() {
+                joined(last)?;
+            }
+            if opts.overlap {
+                let evaluate_arm = &evaluate_arm;
+                evaluating = Some(scope.spawn(move || evaluate_arm(arm)));
+            } else {
+                evaluate_arm(arm)?;
+            }
+        }
+        if let Some(last) = evaluating.take() {
+            joined(last)?;
+        }
+        Ok(())
+    })?;
+    stage(&opts.out, "report", &lanes, progress, || {
+        report(opts, assets)
+    })?;
     Ok(())
+}
+
+/// The result of a stage's thread; its panic, if it panicked, goes on here.
+fn joined(h: std::thread::ScopedJoinHandle<'_, Result<()>>) -> Result<()> {
+    match h.join() {
+        Ok(r) => r,
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
 }
 
 /// Copies a trained model's loss curves and options (small files) from its checkpoint,
@@ -655,18 +738,24 @@ pub fn report(opts: &ExperimentOptions, assets: &SimAssets) -> Result<()> {
     if let Some(s) = &opts.scaling {
         md.push_str(&scaling_section(opts, s, &runs, assets)?);
     }
-    md.push_str("\n## Stages\n\nIn the order they ran; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run by several processes (each resuming the last: a sitting's end, or a restart) counts them all, and says how many.\n\n| stage | wall time (s) | machine |\n|---|---|---|\n");
-    for r in records(&opts.out)? {
+    md.push_str("\n## Stages\n\nIn the order they ended; a regenerated dataset or model was made again, from the same seeds, on a machine that lacked it; a stage run by several processes (each resuming the last: a sitting's end, or a restart) counts them all, and says how many. A model trains while the one before it is evaluated: each stage's time beside another is in both their wall times.\n\n| stage | wall time (s) | beside another stage (s) | machine |\n|---|---|---|---|\n");
+    let all = records(&opts.out)?;
+    for r in &all {
         let again = if r.regenerated { " (regenerated)" } else { "" };
         let processes = match r.sittings {
             1 => String::new(),
             n => format!(" ({n} processes)"),
         };
         md.push_str(&format!(
-            "| {}{again} | {:.0}{processes} | {} |\n",
-            r.stage, r.wall_s, r.machine
+            "| {}{again} | {:.0}{processes} | {:.0} | {} |\n",
+            r.stage, r.wall_s, r.shared_s, r.machine
         ));
     }
+    let (sum, wall) = run_wall_s(&all);
+    md.push_str(&format!(
+        "\nThe stages' wall times add up to {sum:.0} s; the run's wall time, with the time two stages ran at once counted once, is {wall:.0} s ({:.2} h), regenerated stages left out.\n",
+        wall / 3600.0
+    ));
     std::fs::write(opts.out.join("report.md"), md)?;
     plots::write_axis_plots(&opts.out, "report-axes", &pooled)?;
     Ok(())

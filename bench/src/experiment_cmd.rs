@@ -96,6 +96,11 @@ pub struct RadArgs {
         default_value = "task,objects,subtask,move,gripper"
     )]
     pub chain: ChainTags,
+    /// One stage at a time. By default each model trains while the one before it is
+    /// evaluated: training alone keeps about 1.4 of this machine's 2 cores busy, and the two
+    /// together fill them (docs/experiment-rad.md). No result changes.
+    #[arg(long)]
+    pub sequential: bool,
     /// Only rewrite OUT/report.md (an interim one while evaluations are still to run) from
     /// the evaluations in OUT: no data, training or evaluation.
     #[arg(long)]
@@ -135,6 +140,7 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         device: a.device.clone(),
         scaling: scaling(&a.scaling)?,
         chain: a.chain.recorded(),
+        overlap: !a.sequential,
     };
     if a.report_only {
         sinkbench_bench::experiment_plan::check_or_record(&opts)?;
