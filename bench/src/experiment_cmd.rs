@@ -96,11 +96,12 @@ pub struct RadArgs {
         default_value = "task,objects,subtask,move,gripper"
     )]
     pub chain: ChainTags,
-    /// One stage at a time. By default each model trains while the one before it is
-    /// evaluated: training alone keeps about 1.4 of this machine's 2 cores busy, and the two
-    /// together fill them (docs/experiment-rad.md). No result changes.
+    /// Train each model while the one before it is evaluated, two stages at once. No result
+    /// changes. On a 2-core machine it does not pay: training alone keeps about 1.4 of the 2
+    /// cores busy, but with both running each went at about half its own speed
+    /// (docs/experiment-rad.md), so the default is one stage at a time.
     #[arg(long)]
-    pub sequential: bool,
+    pub overlap: bool,
     /// Only rewrite OUT/report.md (an interim one while evaluations are still to run) from
     /// the evaluations in OUT: no data, training or evaluation.
     #[arg(long)]
@@ -140,7 +141,7 @@ pub fn run_cmd(cmd: &ExperimentCmd) -> Result<()> {
         device: a.device.clone(),
         scaling: scaling(&a.scaling)?,
         chain: a.chain.recorded(),
-        overlap: !a.sequential,
+        overlap: a.overlap,
     };
     if a.report_only {
         sinkbench_bench::experiment_plan::check_or_record(&opts)?;

@@ -151,8 +151,10 @@ impl StageClock {
             shared_s: before.map_or(0.0, |c| c.shared_s),
         };
         write(&path, &carried)?;
-        let id = lanes.enter();
+        // The clock starts before it joins the lanes, and each reading takes the shared time
+        // before the wall time: a stage's shared seconds never exceed its own.
         let t0 = Instant::now();
+        let id = lanes.enter();
         let (stop, stopped) = mpsc::channel::<()>();
         let ticker = {
             let (path, mut c, lanes) = (path.clone(), carried.clone(), lanes.clone());
@@ -160,8 +162,8 @@ impl StageClock {
             std::thread::spawn(move || loop {
                 match stopped.recv_timeout(TICK) {
                     Err(RecvTimeoutError::Timeout) => {
-                        c.wall_s = base + t0.elapsed().as_secs_f64();
                         c.shared_s = base_shared + lanes.shared_s(id);
+                        c.wall_s = base + t0.elapsed().as_secs_f64();
                         // A failed write costs at most this tick on a later carry.
                         let _ = write(&path, &c);
                     }
