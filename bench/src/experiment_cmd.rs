@@ -32,10 +32,10 @@ pub struct RadArgs {
     /// Model size.
     #[arg(long = "config", value_enum, default_value = "small")]
     pub size: ModelSize,
-    /// Training steps per model. 600 is chosen from the 900-step run's measured stages so
-    /// that the whole plan fits the 6-hour budget on a 2-core machine without a GPU, with a
-    /// margin for the machine's speed (docs/experiment-rad.md, "The 6-hour run").
-    #[arg(long, default_value_t = 600)]
+    /// Training steps per model. 300 is chosen from the 600-step run's measured stages, on
+    /// the machine at its slowest, so that the whole plan fits the 6-hour budget on a 2-core
+    /// machine without a GPU (docs/experiment-rad.md, "The 6-hour run").
+    #[arg(long, default_value_t = 300)]
     pub steps: usize,
     /// Frames per batch.
     #[arg(long, default_value_t = 16)]

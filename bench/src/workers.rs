@@ -11,10 +11,10 @@
 //! their matrix products run on rayon's global pool, whose workers hold no trials.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// `f` of every item, on up to `threads` threads at once, each thread taking the next item
-/// when it finishes one; the results in the items' order.
+/// when it finishes one; the results in the items' order. Each thread keeps its own
+/// (index, result) pairs and hands them back when it joins: no shared, lockable output.
 pub fn run_on_threads<T, R, F>(items: &[T], threads: usize, f: F) -> Vec<R>
 where
     T: Sync,
@@ -22,26 +22,32 @@ where
     F: Fn(&T) -> R + Sync,
 {
     let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
     let threads = threads.clamp(1, items.len().max(1));
+    let mut out: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
     std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(item) = items.get(i) else {
-                    break;
-                };
-                let r = f(item);
-                match out.lock() {
-                    Ok(mut o) => o[i] = Some(r),
-                    Err(p) => p.into_inner()[i] = Some(r),
-                }
-            });
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(item) = items.get(i) else {
+                            return done;
+                        };
+                        done.push((i, f(item)));
+                    }
+                })
+            })
+            .collect();
+        for h in handles {
+            // A panicking item panics the caller, as it would have run on the caller's thread.
+            let done = h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+            for (i, r) in done {
+                out[i] = Some(r);
+            }
         }
     });
-    out.into_inner()
-        .unwrap_or_else(|p| p.into_inner())
-        .into_iter()
+    out.into_iter()
         .map(|r| r.expect("every item ran"))
         .collect()
 }
@@ -59,6 +65,22 @@ mod tests {
         let out = run_on_threads(&items, 3, |&x| x * x);
         assert_eq!(out, items.iter().map(|x| x * x).collect::<Vec<_>>());
         assert!(run_on_threads(&Vec::<u8>::new(), 4, |&x| x).is_empty());
+    }
+
+    #[test]
+    fn a_panicking_item_panics_the_caller_after_the_others_ran() {
+        let ran = AtomicUsize::new(0);
+        let items: Vec<u32> = (0..8).collect();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_on_threads(&items, 3, |&x| {
+                assert_ne!(x, 2, "item 2 fails");
+                ran.fetch_add(1, Ordering::Relaxed);
+                x
+            })
+        }));
+        assert!(r.is_err());
+        // The panicking thread stops taking items; the other two run the rest.
+        assert_eq!(ran.load(Ordering::Relaxed), 7);
     }
 
     /// Items that use rayon inside and then wait for each other (as trials wait for their
