@@ -7,8 +7,11 @@
 //! stage has its own file: a later process may run other stages first (regenerating the data a
 //! killed evaluation needs) before it comes back to the killed one.
 //!
-//! The file is local to a machine (it is not committed): on another machine the stage starts
-//! over from nothing, and so does its clock.
+//! An evaluation's file is committed with its trials (`.gitignore` lets `stage-clock/eval/`
+//! through): on another machine the evaluation resumes from its committed trials, and its clock
+//! from the time they took. A dataset's or a training's file stays local to its machine: its
+//! progress (episodes, steps) does not travel, so on another machine the stage starts over from
+//! nothing, and so does its clock.
 //!
 //! Two stages of one run may run at once (the next model's training beside the last one's
 //! evaluation, [`crate::experiment`]), so a stage's wall time is no longer its own: each clock
