@@ -152,6 +152,23 @@ fn results_are_identical_for_any_number_of_jobs() {
     // Without --resume an existing run is refused, not overwritten.
     let e = evaluate(&options(a.clone(), 1, 2), &scripted, assets()).unwrap_err();
     assert!(e.to_string().contains("--resume"), "{e}");
+    // Resuming another run's folder is refused: another run seed, another checkpoint.
+    let mut seed4 = again.clone();
+    seed4.seed = 4;
+    let e = evaluate(&seed4, &scripted, assets()).unwrap_err();
+    assert!(e.to_string().contains("--seed 4"), "{e}");
+    let rising = ModelSettings {
+        grip_rise: 0.002,
+        ..ModelSettings::default()
+    };
+    let variant = PolicySpec::with_model("scripted", None, &[], 30.0, &rising).unwrap();
+    let e = evaluate(&again, &variant, assets()).unwrap_err();
+    assert!(e.to_string().contains("grip-rise 0.002 m"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(a.join("trials.csv")).unwrap(),
+        before,
+        "a refused resume leaves the run as it was"
+    );
 }
 
 #[test]

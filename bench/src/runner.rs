@@ -3,7 +3,9 @@
 //!
 //! Work is the list of (task, trial) pairs in suite order; `--shard i/n` keeps every n-th from
 //! i. Each finished trial is appended and flushed to trials.csv (its steps to steps.jsonl
-//! first), so an interrupted run loses nothing; `--resume` skips what trials.csv holds. At the
+//! first), so an interrupted run loses nothing; `--resume` skips what trials.csv holds, once it
+//! has checked that those trials are this run's (same policy, checkpoint, seed and task
+//! versions). At the
 //! end trials.csv is rewritten in work order, so its content does not depend on `--jobs`.
 
 use std::collections::BTreeSet;
@@ -141,6 +143,45 @@ fn round(v: f64) -> f64 {
     (v * 1e4).round() / 1e4
 }
 
+/// Refuses to resume into a folder whose trials another run made: another checkpoint, run
+/// seed or task version would mix two runs' trials under one summary.
+fn check_same_run(
+    existing: &[TrialRow],
+    tasks: &[Task],
+    opts: &EvalOptions,
+    checkpoint: &str,
+) -> Result<()> {
+    let out = opts.out.display();
+    if let Some(r) = existing.iter().find(|r| r.checkpoint != checkpoint) {
+        bail!(
+            "{out} holds trials of checkpoint `{}`, not `{checkpoint}`\nhint: choose another --out",
+            r.checkpoint
+        );
+    }
+    for r in existing {
+        let Some(task) = tasks.iter().find(|t| t.id == r.task) else {
+            continue;
+        };
+        if r.task_version != task.version {
+            bail!(
+                "{out} holds trial {} of `{}` at task version {}; the suite's is {}\n\
+                 hint: the task changed since; choose another --out",
+                r.trial,
+                r.task,
+                r.task_version,
+                task.version
+            );
+        }
+        if r.seed != sinkbench_tasks::trial_seed(opts.seed, &task.id, task.version, r.trial) {
+            bail!(
+                "{out} holds trials of another run seed than --seed {}\nhint: resume with that run's --seed (its manifest.json), or choose another --out",
+                opts.seed
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Runs (or resumes) an evaluation.
 pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Result<EvalReport> {
     let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
@@ -171,6 +212,12 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
             id.name
         );
     }
+    check_same_run(
+        &existing,
+        &tasks,
+        opts,
+        id.checkpoint.as_deref().unwrap_or(""),
+    )?;
     let done: BTreeSet<(String, u32)> = existing.iter().map(|r| r.key()).collect();
     drop_unfinished_steps(&steps_path, &done)?;
     let todo: Vec<(usize, u32)> = items
