@@ -15,6 +15,7 @@ use std::sync::Mutex;
 use anyhow::{bail, Context, Result};
 use globset::{Glob, GlobSetBuilder};
 use indicatif::{ProgressBar, ProgressStyle};
+use sinkbench_policies::PolicyId;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::{load_task_sets, Task};
 
@@ -143,15 +144,23 @@ fn round(v: f64) -> f64 {
     (v * 1e4).round() / 1e4
 }
 
-/// Refuses to resume into a folder whose trials another run made: another checkpoint, run
-/// seed or task version would mix two runs' trials under one summary.
+/// Refuses to resume into a folder whose trials another run made: another policy,
+/// checkpoint, run seed or task version would mix two runs' trials under one summary.
 fn check_same_run(
     existing: &[TrialRow],
     tasks: &[Task],
     opts: &EvalOptions,
-    checkpoint: &str,
+    id: &PolicyId,
 ) -> Result<()> {
     let out = opts.out.display();
+    if let Some(r) = existing.iter().find(|r| r.policy != id.name) {
+        bail!(
+            "{out} holds trials of policy `{}`, not `{}`\nhint: choose another --out",
+            r.policy,
+            id.name
+        );
+    }
+    let checkpoint = id.checkpoint.as_deref().unwrap_or("");
     if let Some(r) = existing.iter().find(|r| r.checkpoint != checkpoint) {
         bail!(
             "{out} holds trials of checkpoint `{}`, not `{checkpoint}`\nhint: choose another --out",
@@ -204,20 +213,7 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
         );
     }
     let id = spec.id();
-    if let Some(r) = existing.iter().find(|r| r.policy != id.name) {
-        bail!(
-            "{} holds trials of policy `{}`, not `{}`\nhint: choose another --out",
-            opts.out.display(),
-            r.policy,
-            id.name
-        );
-    }
-    check_same_run(
-        &existing,
-        &tasks,
-        opts,
-        id.checkpoint.as_deref().unwrap_or(""),
-    )?;
+    check_same_run(&existing, &tasks, opts, &id)?;
     let done: BTreeSet<(String, u32)> = existing.iter().map(|r| r.key()).collect();
     drop_unfinished_steps(&steps_path, &done)?;
     let todo: Vec<(usize, u32)> = items
