@@ -4,9 +4,8 @@
 //! Work is the list of (task, trial) pairs in suite order; `--shard i/n` keeps every n-th from
 //! i. Each finished trial is appended and flushed to trials.csv (its steps to steps.jsonl
 //! first), so an interrupted run loses nothing; `--resume` skips what trials.csv holds, once it
-//! has checked that those trials are this run's (same policy, checkpoint, seed and task
-//! versions). At the
-//! end trials.csv is rewritten in work order, so its content does not depend on `--jobs`.
+//! has checked that those trials are this run's ([`crate::results::same_run`]). At the end
+//! trials.csv is rewritten in work order, so its content does not depend on `--jobs`.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -15,7 +14,6 @@ use std::sync::Mutex;
 use anyhow::{bail, Context, Result};
 use globset::{Glob, GlobSetBuilder};
 use indicatif::{ProgressBar, ProgressStyle};
-use sinkbench_policies::PolicyId;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::{load_task_sets, Task};
 
@@ -144,53 +142,6 @@ fn round(v: f64) -> f64 {
     (v * 1e4).round() / 1e4
 }
 
-/// Refuses to resume into a folder whose trials another run made: another policy,
-/// checkpoint, run seed or task version would mix two runs' trials under one summary.
-fn check_same_run(
-    existing: &[TrialRow],
-    tasks: &[Task],
-    opts: &EvalOptions,
-    id: &PolicyId,
-) -> Result<()> {
-    let out = opts.out.display();
-    if let Some(r) = existing.iter().find(|r| r.policy != id.name) {
-        bail!(
-            "{out} holds trials of policy `{}`, not `{}`\nhint: choose another --out",
-            r.policy,
-            id.name
-        );
-    }
-    let checkpoint = id.checkpoint.as_deref().unwrap_or("");
-    if let Some(r) = existing.iter().find(|r| r.checkpoint != checkpoint) {
-        bail!(
-            "{out} holds trials of checkpoint `{}`, not `{checkpoint}`\nhint: choose another --out",
-            r.checkpoint
-        );
-    }
-    for r in existing {
-        let Some(task) = tasks.iter().find(|t| t.id == r.task) else {
-            continue;
-        };
-        if r.task_version != task.version {
-            bail!(
-                "{out} holds trial {} of `{}` at task version {}; the suite's is {}\n\
-                 hint: the task changed since; choose another --out",
-                r.trial,
-                r.task,
-                r.task_version,
-                task.version
-            );
-        }
-        if r.seed != sinkbench_tasks::trial_seed(opts.seed, &task.id, task.version, r.trial) {
-            bail!(
-                "{out} holds trials of another run seed than --seed {}\nhint: resume with that run's --seed (its manifest.json), or choose another --out",
-                opts.seed
-            );
-        }
-    }
-    Ok(())
-}
-
 /// Runs (or resumes) an evaluation.
 pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Result<EvalReport> {
     let tasks = select_tasks(&opts.suites, &opts.tasks, assets)?;
@@ -213,7 +164,7 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
         );
     }
     let id = spec.id();
-    check_same_run(&existing, &tasks, opts, &id)?;
+    crate::results::same_run::check(&existing, &tasks, opts, &id)?;
     let done: BTreeSet<(String, u32)> = existing.iter().map(|r| r.key()).collect();
     drop_unfinished_steps(&steps_path, &done)?;
     let todo: Vec<(usize, u32)> = items

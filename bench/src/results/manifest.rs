@@ -34,6 +34,8 @@ pub struct Manifest {
     pub seed: u64,
     /// Trials per task.
     pub trials: u32,
+    /// The trial settings that change what happens in a trial (`eval --resume` checks them).
+    pub trial: super::same_run::TrialSettings,
     /// Shard `i/n`, if sharded.
     pub shard: Option<String>,
     /// The suite files the tasks came from, in load order (`merge` orders rows by them).
@@ -111,6 +113,7 @@ impl Manifest {
                 .unwrap_or_else(|_| opts.args.clone()),
             seed: opts.seed,
             trials: opts.trials,
+            trial: super::same_run::TrialSettings::of(&opts.trial),
             shard: opts.shard.map(|(i, n)| format!("{i}/{n}")),
             suites: tasks.iter().fold(Vec::new(), |mut v, t| {
                 let p = recorded_path(&t.path);
@@ -181,7 +184,7 @@ pub fn recorded_args(args: &[String], cwd: &Path) -> Vec<String> {
 /// A suite's path as the manifest records it: relative to the working directory when the file
 /// is under it (so a committed manifest names no machine's folders, and `merge` from the same
 /// folder finds it), absolute otherwise.
-fn recorded_path(path: &std::path::Path) -> std::path::PathBuf {
+pub(crate) fn recorded_path(path: &std::path::Path) -> std::path::PathBuf {
     let abs = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
     std::env::current_dir()
         .and_then(|d| d.canonicalize())

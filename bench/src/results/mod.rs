@@ -7,6 +7,7 @@ pub mod manifest;
 pub mod plots;
 pub mod reasoning;
 pub mod rows;
+pub mod same_run;
 pub mod scaling;
 pub mod summary;
 pub mod video;
