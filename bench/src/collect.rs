@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use nalgebra::{Isometry3, Translation3};
 use rand::SeedableRng;
 pub(crate) use rand_distr_free::gaussian;
@@ -273,7 +273,7 @@ pub fn collect(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()?;
-    let bar = ProgressBar::new(0);
+    let bar = crate::progress::bar(0);
     bar.set_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} trials  {msg}  [{elapsed_precise} < {eta_precise}]",

@@ -22,6 +22,7 @@ pub mod merge;
 pub mod observe;
 pub mod policy_spec;
 pub mod process;
+pub mod progress;
 pub mod render_cmd;
 pub mod results;
 pub mod runner;

@@ -13,7 +13,7 @@ use std::sync::Mutex;
 
 use anyhow::{bail, Context, Result};
 use globset::{Glob, GlobSetBuilder};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use sinkbench_sim::SimAssets;
 use sinkbench_tasks::{load_task_sets, Task};
 
@@ -177,7 +177,7 @@ pub fn evaluate(opts: &EvalOptions, spec: &PolicySpec, assets: &SimAssets) -> Re
     let mut manifest = Manifest::start(opts, &tasks, &id);
     manifest.write(&opts.out)?;
 
-    let bar = ProgressBar::new(items.len() as u64);
+    let bar = crate::progress::bar(items.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} trials  {msg}  [{elapsed_precise} < {eta_precise}]",

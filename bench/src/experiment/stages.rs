@@ -144,7 +144,7 @@ pub(super) fn regenerable(
     }
     if log {
         let again = if done { " (regenerating)" } else { "" };
-        eprintln!("experiment: {name}{again} ...");
+        crate::progress::println(&format!("experiment: {name}{again} ..."));
     }
     let clock = StageClock::start(out, name, lanes)?;
     f().with_context(|| format!("stage {name}"))?;

@@ -226,7 +226,7 @@ pub fn train(
     };
     let n_robot = opts.batch - n_human;
     let bar = if progress {
-        let b = ProgressBar::new(opts.steps as u64);
+        let b = crate::progress::bar(opts.steps as u64);
         b.set_style(
             ProgressStyle::with_template(
                 "{spinner} train {pos}/{len} [{elapsed_precise}<{eta_precise}] {msg}",
