@@ -1,25 +1,32 @@
 //! `sinkbench train`: small OpenVLA-architecture models trained from scratch, in-tree, on the
 //! datasets `sinkbench collect` writes, by the RAD paper's recipes.
 //!
-//! Where it sits in the data flow: [`data`] reads the robot (and human-hand) datasets into
-//! memory; [`vocab`] builds a tokenizer from their texts; [`recipe`] turns each frame into a
-//! training sequence and its loss mask; [`size`] and `prismatic::init` give the architecture's
-//! tensors, which [`params`] makes into candle `Var`s; the model is the very
-//! `prismatic::PrismaticVla` that evaluation loads, built over those `Var`s; [`batch`] runs a
-//! batch teacher-forced, [`optim`] updates, [`run`] loops, saves and resumes, and [`curves`]
-//! draws the losses. The output folder is a checkpoint: `sinkbench eval --policy ecot
+//! Where it sits in the data flow: [`checks`] refuses options that make no run; [`data`]
+//! reads the robot (and human-hand) datasets into memory; [`vocab`] builds a tokenizer from
+//! their texts; [`recipe`] turns each frame into a training sequence and its loss mask, which
+//! [`sequences`] splits into training and validation episodes; [`size`] and
+//! `prismatic::init` give the architecture's tensors, which [`params`] makes into candle
+//! `Var`s; the model is the very `prismatic::PrismaticVla` that evaluation loads, built over
+//! those `Var`s; [`draw`] picks each step's batch ([`augment`] shifts it), [`batch`] runs it
+//! teacher-forced, [`optim`] updates, [`validate`] scores the held-out frames, [`ckpt`] saves
+//! and resumes, [`run`] loops, and [`curves`] draws the losses. The output folder is a checkpoint: `sinkbench eval --policy ecot
 //! --checkpoint DIR`.
 
 pub mod augment;
 pub mod batch;
+pub mod checks;
+pub mod ckpt;
 pub mod curves;
 pub mod data;
+pub mod draw;
 pub mod init_from;
 pub mod optim;
 pub mod params;
 pub mod recipe;
 pub mod run;
+pub mod sequences;
 pub mod size;
+pub mod validate;
 pub mod vocab;
 
 use std::path::PathBuf;

@@ -12,12 +12,15 @@ use std::collections::BTreeMap;
 
 use anyhow::{anyhow, Result};
 use serde_json::{json, Value};
+use sinkbench_policies::ecot::prompt::{ecot_prompt, gripper_note, openvla_prompt};
 use sinkbench_policies::openvla::tokens::N_BINS;
 use tokenizers::pre_tokenizers::split::{Split, SplitPattern};
 use tokenizers::{
     OffsetReferential, OffsetType, PreTokenizedString, PreTokenizer, SplitDelimiterBehavior,
     Tokenizer,
 };
+
+use super::data::RawFrame;
 
 /// The pre-tokenizer's pattern: a word, a number, or one other mark, each with the one
 /// whitespace character before it; runs of whitespace on their own.
@@ -128,6 +131,36 @@ impl VocabBuilder {
 /// The text of action bin `b` (its id is the vocabulary size minus 256 plus `b`).
 pub fn action_piece(b: usize) -> String {
     format!("<act_{b:03}>")
+}
+
+/// The texts a tokenizer must cover: both prompts of every instruction, every chain with the
+/// ` ACTION:` after it, and (with the gripper in the prompt) every gripper note, each once.
+pub fn training_texts(robot: &[RawFrame], human: &[RawFrame], gripper: bool) -> Vec<String> {
+    let mut texts = Vec::new();
+    if gripper {
+        for tenths in 0..=10 {
+            texts.push(gripper_note(tenths as f64 / 10.0));
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for f in robot.iter().chain(human) {
+        if seen.insert(f.instruction.as_str()) {
+            texts.push(ecot_prompt(&f.instruction));
+            texts.push(openvla_prompt(&f.instruction));
+        }
+        texts.push(format!("{} ACTION:", f.chain));
+    }
+    texts
+}
+
+/// The tokenizer of these texts (and, from [`VocabBuilder::build`], every pixel coordinate, so
+/// shifted chains tokenize too).
+pub fn tokenizer_of(texts: &[String]) -> Result<Tokenizer> {
+    let mut b = VocabBuilder::default();
+    for t in texts {
+        b.add(t)?;
+    }
+    Ok(b.build()?.0)
 }
 
 #[cfg(test)]
