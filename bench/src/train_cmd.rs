@@ -83,6 +83,10 @@ pub struct TrainArgs {
     /// optimizer and the learning-rate schedule start afresh.
     #[arg(long)]
     pub init: Option<PathBuf>,
+    /// Slices of each batch computed side by side, one per core (the same gradient, summed in
+    /// a fixed order): faster on a CPU whose cores a small model's products leave idle.
+    #[arg(long, default_value_t = 1)]
+    pub batch_parts: usize,
     /// Peak learning rate (AdamW).
     #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
@@ -141,6 +145,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     opts.phase_balance = a.phase_balance;
     opts.action_weight = a.action_weight;
     opts.drop_noops = a.drop_noops;
+    opts.batch_parts = a.batch_parts;
     opts.gripper_in_prompt = a.gripper_in_prompt;
     opts.chain = a.chain.recorded();
     opts.init = a.init.clone();

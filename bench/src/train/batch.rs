@@ -3,7 +3,9 @@
 //! (`recipe::Sequence::weights`), with the per-token losses kept for the validation figures.
 
 use anyhow::{anyhow, Result};
-use candle_core::{Tensor, D};
+use candle_core::backprop::GradStore;
+use candle_core::{Tensor, Var, D};
+use rayon::prelude::*;
 use sinkbench_policies::prismatic::PrismaticVla;
 
 use super::recipe::Sequence;
@@ -30,6 +32,52 @@ pub struct Forward {
 
 /// Runs `batch` through `model`, teacher-forced.
 pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Result<Forward> {
+    forward_part(model, batch, side, None)
+}
+
+/// A batch's loss and the gradients of its parameters, computed as `parts` slices of it side
+/// by side (rayon): each slice's weighted loss is divided by the whole batch's supervised
+/// weight, so that the slices' losses and gradients add up to the whole batch's. A small
+/// model's matrix products leave the cores idle much of a step; the slices fill them.
+pub fn loss_and_grads(
+    model: &PrismaticVla,
+    batch: &[Example<'_>],
+    side: usize,
+    parts: usize,
+    vars: &[(String, Var)],
+) -> Result<(f64, GradStore)> {
+    let total: f32 = batch.iter().flat_map(|e| &e.seq.weights).sum();
+    let size = batch.len().div_ceil(parts.max(1)).max(1);
+    let run = |slice: &[Example<'_>]| -> Result<(f64, GradStore)> {
+        let f = forward_part(model, slice, side, Some(total))?;
+        let loss = f.loss.to_scalar::<f32>()? as f64;
+        Ok((loss, f.loss.backward()?))
+    };
+    let mut done: Vec<(f64, GradStore)> = batch.par_chunks(size).map(run).collect::<Result<_>>()?;
+    let (mut loss, mut grads) = done.remove(0);
+    // In slice order, so that the sums are the same whatever thread ran which slice.
+    for (l, mut g) in done {
+        loss += l;
+        for (_, v) in vars {
+            if let Some(b) = g.remove(v.as_tensor()) {
+                let sum = match grads.get(v.as_tensor()) {
+                    Some(a) => (a + &b)?,
+                    None => b,
+                };
+                grads.insert(v.as_tensor(), sum);
+            }
+        }
+    }
+    Ok((loss, grads))
+}
+
+/// [`forward`] with the loss divided by `total` instead of the slice's own supervised weight.
+fn forward_part(
+    model: &PrismaticVla,
+    batch: &[Example<'_>],
+    side: usize,
+    total: Option<f32>,
+) -> Result<Forward> {
     if batch.is_empty() {
         return Err(anyhow!("an empty batch"));
     }
@@ -52,6 +100,11 @@ pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Resu
     let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
     let logits = model.sequence_logits(&pixels, &rows)?;
     let (loss, nll) = weighted_nll(&logits, &targets, &weights)?;
+    let loss = match total {
+        // weighted_nll divided by this slice's weight: rescale to the whole batch's.
+        Some(t) => (loss * (f64::from(weights.iter().flatten().sum::<f32>()) / f64::from(t)))?,
+        None => loss,
+    };
     Ok(Forward {
         loss,
         nll,

@@ -33,6 +33,12 @@ pub fn check(opts: &TrainOptions) -> Result<()> {
     if opts.batch == 0 || opts.steps == 0 || opts.eval_every == 0 || opts.save_every == 0 {
         bail!("--batch, --steps, --eval-every and --save-every must be at least 1");
     }
+    if opts.batch_parts == 0 || opts.batch_parts > opts.batch {
+        bail!(
+            "--batch-parts must be from 1 to --batch ({}): each slice holds at least one frame",
+            opts.batch
+        );
+    }
     if let Some(init) = &opts.init {
         init_from::check_weights(init)?;
     }

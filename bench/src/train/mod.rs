@@ -110,6 +110,19 @@ pub struct TrainOptions {
     /// before this option recorded) keeps all eight.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chain: Option<Vec<String>>,
+    /// Slices of each batch run side by side ([`batch::loss_and_grads`]): the same gradient,
+    /// summed in a fixed order. 1 (one pass, what runs made before this option recorded)
+    /// gives the bytes those runs gave.
+    #[serde(default = "one_part", skip_serializing_if = "is_one_part")]
+    pub batch_parts: usize,
+}
+
+fn one_part() -> usize {
+    1
+}
+
+fn is_one_part(n: &usize) -> bool {
+    *n == 1
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -159,6 +172,7 @@ impl TrainOptions {
             human_caps: Vec::new(),
             phase_balance: 0.0,
             action_weight: 1.0,
+            batch_parts: 1,
             drop_noops: false,
             gripper_in_prompt: false,
             init: None,

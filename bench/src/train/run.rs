@@ -20,7 +20,7 @@ use sinkbench_policies::prismatic::init::param_specs;
 use sinkbench_policies::prismatic::weights::Weights;
 use sinkbench_policies::prismatic::{Kernels, PrismaticVla};
 
-use super::batch::forward;
+use super::batch::loss_and_grads;
 use super::checks;
 use super::ckpt;
 use super::curves::{self, LossRow};
@@ -170,12 +170,16 @@ pub fn train(
     for step in start..stop {
         let ts = Instant::now();
         let drawn = sampler.draw(step)?;
-        let fwd = forward(&model, &sampler.examples(&drawn), spec.image)?;
-        let loss = fwd.loss.to_scalar::<f32>()? as f64;
+        let (loss, grads) = loss_and_grads(
+            &model,
+            &sampler.examples(&drawn),
+            spec.image,
+            opts.batch_parts,
+            &params.vars,
+        )?;
         if !loss.is_finite() {
             bail!("step {}: the loss is {loss}: lower --lr", step + 1);
         }
-        let grads = fwd.loss.backward()?;
         let lr = opts.optim.lr_at(step, opts.steps);
         let report = opt.step(&grads, lr)?;
         drop(grads);
