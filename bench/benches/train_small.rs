@@ -4,7 +4,8 @@
 //!   the 64 image patches and 170 text ids (the ECoT prompt, a three-object chain, the action
 //!   and EOS, as `sinkbench train --recipe ecot` makes them). Random ids and images: the cost
 //!   does not depend on them. `policies/reference/train_speed_torch.py` times the same step in
-//!   PyTorch.
+//!   PyTorch. `train_step/small_b16_parts2`: the same step in two slices of 8 side by side
+//!   (`sinkbench train --batch-parts 2`).
 //! - `small_vla/*`: one control step of a trained `ecot` checkpoint (SINKBENCH_CHECKPOINT,
 //!   default checkpoints/ecot-small-s0) on the first frame of data/robot: the whole chain
 //!   every step; with ECoT's reasoning freezing (a whole chain every 5 steps, the rest primed
@@ -27,7 +28,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sinkbench_bench::dataset::read::Dataset;
 use sinkbench_bench::dataset::FrameRow;
-use sinkbench_bench::train::batch::{forward, Example};
+use sinkbench_bench::train::batch::{forward, loss_and_grads, Example};
 use sinkbench_bench::train::optim::AdamW;
 use sinkbench_bench::train::params::Params;
 use sinkbench_bench::train::recipe::Sequence;
@@ -90,6 +91,13 @@ fn train_step(c: &mut Criterion) {
         b.iter(|| {
             let f = forward(&model, &batch, side).unwrap();
             let grads = f.loss.backward().unwrap();
+            opt.step(&grads, 1e-4).unwrap()
+        })
+    });
+    // The same step with the batch in two slices side by side (`--batch-parts 2`).
+    group.bench_function("small_b16_parts2", |b| {
+        b.iter(|| {
+            let (_, grads) = loss_and_grads(&model, &batch, side, 2, &params.vars).unwrap();
             opt.step(&grads, 1e-4).unwrap()
         })
     });

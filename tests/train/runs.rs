@@ -171,3 +171,53 @@ fn a_folder_another_run_is_training_into_is_refused() {
     assert!(!out.join("config.json").exists(), "nothing was written");
     drop(held);
 }
+
+#[test]
+fn a_batch_in_slices_trains_as_the_whole_batch_and_to_the_same_bytes_each_time() {
+    let whole = tiny(Recipe::EcotGt, 6);
+    let mut sliced = whole.clone();
+    sliced.batch_parts = 3; // 8 frames: slices of 3, 3 and 2, robot and human ones mixed
+    let (a, b, c) = (scratch("parts-1"), scratch("parts-3a"), scratch("parts-3b"));
+    train(&whole, &a, &Device::Cpu, false, None).unwrap();
+    train(&sliced, &b, &Device::Cpu, false, None).unwrap();
+    train(&sliced, &c, &Device::Cpu, false, None).unwrap();
+    // The same gradient, summed in another order: the curves agree to rounding.
+    let rows = |d: &Path| curves::read(&d.join("train/loss.csv"), usize::MAX).unwrap();
+    let (ra, rb) = (rows(&a), rows(&b));
+    assert_eq!(ra.len(), 6);
+    for (x, y) in ra.iter().zip(&rb) {
+        assert!(
+            (x.loss - y.loss).abs() < 1e-4 * x.loss,
+            "step {}: {} whole, {} sliced",
+            x.step,
+            x.loss,
+            y.loss
+        );
+    }
+    let load = |d: &Path| {
+        let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
+        t["language_model.lm_head.weight"]
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    };
+    let worst = load(&a)
+        .iter()
+        .zip(load(&b))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0f32, f32::max);
+    assert!(worst < 1e-3, "weights differ by {worst} after 6 steps");
+    // The slices are summed in a fixed order: the same bytes every time.
+    assert!(
+        std::fs::read(b.join("model.safetensors")).unwrap()
+            == std::fs::read(c.join("model.safetensors")).unwrap()
+    );
+    // More slices than frames is refused.
+    let mut bad = whole.clone();
+    bad.batch_parts = 9;
+    let err = train(&bad, &scratch("parts-9"), &Device::Cpu, false, None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--batch-parts"), "{err}");
+}
