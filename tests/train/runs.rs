@@ -9,6 +9,16 @@ use sinkbench_bench::train::{train, ModelSize, Recipe, TrainOptions};
 
 use super::fixtures::*;
 
+/// The language model head's weights of the checkpoint in `d`.
+fn lm_head(d: &Path) -> Vec<f32> {
+    let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
+    t["language_model.lm_head.weight"]
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap()
+}
+
 #[test]
 fn training_is_deterministic_and_resumes_to_the_same_bytes() {
     let opts = tiny(Recipe::EcotGt, 12);
@@ -49,15 +59,7 @@ fn training_is_deterministic_and_resumes_to_the_same_bytes() {
     // Another seed gives other weights.
     let c = scratch("det-c");
     train(&other, &c, &Device::Cpu, false, Some(2)).unwrap();
-    let load = |d: &Path| {
-        let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
-        t["language_model.lm_head.weight"]
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap()
-    };
-    assert_ne!(load(&a), load(&c));
+    assert_ne!(lm_head(&a), lm_head(&c));
 }
 
 #[test]
@@ -194,17 +196,9 @@ fn a_batch_in_slices_trains_as_the_whole_batch_and_to_the_same_bytes_each_time()
             y.loss
         );
     }
-    let load = |d: &Path| {
-        let t = candle_core::safetensors::load(d.join("model.safetensors"), &Device::Cpu).unwrap();
-        t["language_model.lm_head.weight"]
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap()
-    };
-    let worst = load(&a)
+    let worst = lm_head(&a)
         .iter()
-        .zip(load(&b))
+        .zip(lm_head(&b))
         .map(|(x, y)| (x - y).abs())
         .fold(0f32, f32::max);
     assert!(worst < 1e-3, "weights differ by {worst} after 6 steps");
