@@ -46,6 +46,9 @@ pub fn loss_and_grads(
     parts: usize,
     vars: &[(String, Var)],
 ) -> Result<(f64, GradStore)> {
+    if batch.is_empty() {
+        return Err(anyhow!("an empty batch"));
+    }
     let total: f32 = batch.iter().flat_map(|e| &e.seq.weights).sum();
     let size = batch.len().div_ceil(parts.max(1)).max(1);
     let run = |slice: &[Example<'_>]| -> Result<(f64, GradStore)> {
