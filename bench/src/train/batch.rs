@@ -50,6 +50,9 @@ pub fn loss_and_grads(
         return Err(anyhow!("an empty batch"));
     }
     let total: f32 = batch.iter().flat_map(|e| &e.seq.weights).sum();
+    if total <= 0.0 {
+        return Err(anyhow!("a batch with no supervised token"));
+    }
     let size = batch.len().div_ceil(parts.max(1)).max(1);
     let run = |slice: &[Example<'_>]| -> Result<(f64, GradStore)> {
         let f = forward_part(model, slice, side, Some(total))?;
@@ -74,7 +77,8 @@ pub fn loss_and_grads(
     Ok((loss, grads))
 }
 
-/// [`forward`] with the loss divided by `total` instead of the slice's own supervised weight.
+/// [`forward`] with the loss divided by `total` (the whole batch's supervised weight) instead
+/// of the slice's own, which may be 0.
 fn forward_part(
     model: &PrismaticVla,
     batch: &[Example<'_>],
@@ -102,11 +106,12 @@ fn forward_part(
     } = pad(batch.iter().map(|e| e.seq), model.eos());
     let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
     let logits = model.sequence_logits(&pixels, &rows)?;
-    let (loss, nll) = weighted_nll(&logits, &targets, &weights)?;
-    let loss = match total {
-        // weighted_nll divided by this slice's weight: rescale to the whole batch's.
-        Some(t) => (loss * (f64::from(weights.iter().flatten().sum::<f32>()) / f64::from(t)))?,
-        None => loss,
+    let (loss, nll) = match total {
+        Some(t) => {
+            let (sum, nll) = weighted_nll_sum(&logits, &targets, &weights)?;
+            ((sum / f64::from(t))?, nll)
+        }
+        None => weighted_nll(&logits, &targets, &weights)?,
     };
     Ok(Forward {
         loss,
@@ -154,6 +159,21 @@ pub fn weighted_nll(
     targets: &[Vec<u32>],
     weights: &[Vec<f32>],
 ) -> Result<(Tensor, Tensor)> {
+    let total: f32 = weights.iter().flatten().sum();
+    if total <= 0.0 {
+        return Err(anyhow!("a batch with no supervised token"));
+    }
+    let (sum, nll) = weighted_nll_sum(logits, targets, weights)?;
+    Ok(((sum / f64::from(total))?, nll))
+}
+
+/// The weighted sum of the negative log-likelihoods (a scalar with its graph), and the
+/// per-position ones, of [`weighted_nll`].
+fn weighted_nll_sum(
+    logits: &Tensor,
+    targets: &[Vec<u32>],
+    weights: &[Vec<f32>],
+) -> Result<(Tensor, Tensor)> {
     let (b, l, _) = logits.dims3()?;
     let device = logits.device();
     let logp = candle_nn::ops::log_softmax(logits, D::Minus1)?;
@@ -161,13 +181,8 @@ pub fn weighted_nll(
     let t = Tensor::from_vec(flat_t, (b, l, 1), device)?;
     let nll = logp.gather(&t, 2)?.squeeze(2)?.neg()?;
     let flat_w: Vec<f32> = weights.iter().flatten().copied().collect();
-    let total: f32 = flat_w.iter().sum();
-    if total <= 0.0 {
-        return Err(anyhow!("a batch with no supervised token"));
-    }
     let w = Tensor::from_vec(flat_w, (b, l), device)?.to_dtype(nll.dtype())?;
-    let loss = ((&nll * &w)?.sum_all()? / f64::from(total))?;
-    Ok((loss, nll))
+    Ok(((&nll * &w)?.sum_all()?, nll))
 }
 
 impl Forward {
