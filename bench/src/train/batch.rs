@@ -32,7 +32,19 @@ pub struct Forward {
 
 /// Runs `batch` through `model`, teacher-forced.
 pub fn forward(model: &PrismaticVla, batch: &[Example<'_>], side: usize) -> Result<Forward> {
-    forward_part(model, batch, side, None)
+    forward_part(model, batch, side, supervised_weight(batch)?)
+}
+
+/// The batch's supervised weight, the denominator of its loss; an error when it has none.
+fn supervised_weight(batch: &[Example<'_>]) -> Result<f32> {
+    if batch.is_empty() {
+        return Err(anyhow!("an empty batch"));
+    }
+    let total: f32 = batch.iter().flat_map(|e| &e.seq.weights).sum();
+    if total <= 0.0 {
+        return Err(anyhow!("a batch with no supervised token"));
+    }
+    Ok(total)
 }
 
 /// A batch's loss and the gradients of its parameters, computed as `parts` slices of it side
@@ -46,16 +58,10 @@ pub fn loss_and_grads(
     parts: usize,
     vars: &[(String, Var)],
 ) -> Result<(f64, GradStore)> {
-    if batch.is_empty() {
-        return Err(anyhow!("an empty batch"));
-    }
-    let total: f32 = batch.iter().flat_map(|e| &e.seq.weights).sum();
-    if total <= 0.0 {
-        return Err(anyhow!("a batch with no supervised token"));
-    }
+    let total = supervised_weight(batch)?;
     let size = batch.len().div_ceil(parts.max(1)).max(1);
     let run = |slice: &[Example<'_>]| -> Result<(f64, GradStore)> {
-        let f = forward_part(model, slice, side, Some(total))?;
+        let f = forward_part(model, slice, side, total)?;
         let loss = f.loss.to_scalar::<f32>()? as f64;
         Ok((loss, f.loss.backward()?))
     };
@@ -77,17 +83,14 @@ pub fn loss_and_grads(
     Ok((loss, grads))
 }
 
-/// [`forward`] with the loss divided by `total` (the whole batch's supervised weight) instead
-/// of the slice's own, which may be 0.
+/// [`forward`] of a batch that is not empty, with the weighted loss divided by `total`: the
+/// batch's supervised weight, or for a slice the whole batch's (a slice's own may be 0).
 fn forward_part(
     model: &PrismaticVla,
     batch: &[Example<'_>],
     side: usize,
-    total: Option<f32>,
+    total: f32,
 ) -> Result<Forward> {
-    if batch.is_empty() {
-        return Err(anyhow!("an empty batch"));
-    }
     let per_image: Vec<Vec<Tensor>> = batch
         .iter()
         .map(|e| model.pixel_values(e.image, side as u32, side as u32))
@@ -106,13 +109,8 @@ fn forward_part(
     } = pad(batch.iter().map(|e| e.seq), model.eos());
     let rows: Vec<&[u32]> = ids.iter().map(Vec::as_slice).collect();
     let logits = model.sequence_logits(&pixels, &rows)?;
-    let (loss, nll) = match total {
-        Some(t) => {
-            let (sum, nll) = weighted_nll_sum(&logits, &targets, &weights)?;
-            ((sum / f64::from(t))?, nll)
-        }
-        None => weighted_nll(&logits, &targets, &weights)?,
-    };
+    let (sum, nll) = weighted_nll_sum(&logits, &targets, &weights)?;
+    let loss = (sum / f64::from(total))?;
     Ok(Forward {
         loss,
         nll,

@@ -9,8 +9,8 @@
 //! `Var`s; the model is the very `prismatic::PrismaticVla` that evaluation loads, built over
 //! those `Var`s; [`draw`] picks each step's batch ([`augment`] shifts it), [`batch`] runs it
 //! teacher-forced, [`optim`] updates, [`validate`] scores the held-out frames, [`ckpt`] saves
-//! and resumes, [`run`] loops, and [`curves`] draws the losses. The output folder is a checkpoint: `sinkbench eval --policy ecot
-//! --checkpoint DIR`.
+//! and resumes, [`run`] loops, and [`curves`] draws the losses. The output folder is a
+//! checkpoint: `sinkbench eval --policy ecot --checkpoint DIR`.
 
 pub mod augment;
 pub mod batch;
